@@ -1,0 +1,202 @@
+"""The `salamuscle` command line: a thin typer app over the public API."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from salamuscle import __version__, emg, joint, morphology, reference
+from salamuscle.errors import InputError
+
+app = typer.Typer(
+    help="Neuromechanics of salamander swimming with virtual Hill muscles.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+# Piped output (CI logs, files) gets room for the tables instead of rich's 80 columns.
+console = Console(width=None if sys.stdout.isatty() else 120)
+errors = Console(stderr=True, soft_wrap=True)
+
+RobotOption = Annotated[str, typer.Option(help=f"Robot preset: {', '.join(morphology.PRESETS)}.")]
+NoTailOption = Annotated[bool, typer.Option("--no-tail", help="Take the plastic tail off.")]
+OutOption = Annotated[Path, typer.Option("--out", help="Output folder (created if needed).")]
+
+
+def _clean_errors(command):
+    """Print an `InputError` as one sentence and exit 2, without a traceback."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except InputError as exc:
+            errors.print(f"[bold red]error:[/] {exc}", highlight=False)
+            raise typer.Exit(2) from None
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"salamuscle {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Neuromechanics of salamander swimming with virtual Hill muscles."""
+
+
+@app.command()
+@_clean_errors
+def info() -> None:
+    """Print the robot presets and the reference tables of the thesis."""
+    presets = Table(title="Robot presets")
+    for col in (
+        "preset",
+        "modules",
+        "joints",
+        "length m",
+        "mass kg",
+        "tail springs",
+        "joints at BL",
+    ):
+        presets.add_column(col, no_wrap=True)
+    for name in morphology.PRESETS:
+        robot = morphology.preset(name)
+        tail = str(len(robot.tail.segments)) if robot.tail else "none"
+        bl = robot.joint_positions_bl
+        positions = f"{bl[0]:.3f} .. {bl[-1]:.3f}"
+        presets.add_row(
+            name,
+            str(len(robot.modules)),
+            str(robot.n_joints),
+            f"{robot.length:.3f}",
+            f"{robot.mass:.3f}",
+            tail,
+            positions,
+        )
+    console.print(presets)
+
+    target = reference.target_kinematics()
+    kin = Table(title="Target kinematics at 1 Hz", caption=target.source)
+    kin.add_column("rad", no_wrap=True)
+    for j in target.joint:
+        kin.add_column(f"j{j}", justify="right")
+    for label, values in (
+        ("amplitude (max-min)/2", target.amplitude_max_rad),
+        ("amplitude, sine fit", target.amplitude_sinefit_rad),
+        ("lag to previous joint", target.phase_lag_rad),
+    ):
+        kin.add_row(label, *("-" if np.isnan(v) else f"{v:.3f}" for v in values))
+    console.print(kin)
+
+    duty = reference.delvolve_duty_cycles()
+    positions, mean = duty.mean_by_position()
+    svl_per_bl = reference.morphometrics().svl_per_bl
+    dc = Table(title="EMG duty cycles (mean of the three tables)", caption=duty.source)
+    for col in ("position (SVL)", "position (BL)", "tables", "duty cycle"):
+        dc.add_column(col, justify="right")
+    for p, m in zip(positions, mean, strict=True):
+        count = int(np.sum(duty.position_svl == p))
+        dc.add_row(f"{p:g}", f"{p * svl_per_bl:.3f}", str(count), f"{m:.3f}")
+    console.print(dc)
+
+    profiles = Table(title="Joint profiles")
+    profiles.add_column("profile", no_wrap=True)
+    for j in range(1, 11):
+        profiles.add_column(str(j), justify="right", no_wrap=True)
+    tail = reference.tail_spring_constants()
+    profiles.add_row("tail k, N*m/rad", *(f"{v:.2f}" for v in tail.value))
+    profiles.add_row("width (r)", *(f"{v:.3f}" for v in reference.width_profile().value))
+    profiles.add_row("weight (F_max)", *(f"{v:.3f}" for v in reference.weight_profile().value))
+    console.print(profiles)
+    widths = reference.shaped_widths()
+    console.print(
+        "shaped robot widths (cm), "
+        + ", ".join(
+            f"{seg}: {v * 100:.1f}" for seg, v in zip(widths.segment, widths.width_m, strict=True)
+        )
+    )
+    console.print(
+        f"SVL/BL = {svl_per_bl:.4f}; robot w = {joint.rescaled_w():.3f} "
+        f"(thesis eq. 3.4 over {joint.REAL_ANGLE_RANGE[0]}-{joint.REAL_ANGLE_RANGE[1]} rad)"
+    )
+
+
+@app.command("emg")
+@_clean_errors
+def emg_command(
+    robot: RobotOption = "salamander",
+    no_tail: NoTailOption = False,
+    frequency: Annotated[float, typer.Option(help="Swimming frequency (Hz).")] = 1.0,
+    duration: Annotated[float, typer.Option(help="Length of the plot (s).")] = 2.0,
+    dt: Annotated[float, typer.Option(help="Sampling step (s).")] = 0.001,
+    time_lag: Annotated[float, typer.Option(help="Global delay of every channel (s).")] = 0.0,
+    amplitude: Annotated[float, typer.Option(help="Burst amplitude, 0..1.")] = emg.BURST_AMPLITUDE,
+    phase_lags: Annotated[
+        Path | None, typer.Option(help="CSV of position_bl, lag_cycles (default: 1 cycle/BL).")
+    ] = None,
+    recorded: Annotated[
+        Path | None,
+        typer.Option(help="Plot this recorded EMG CSV instead (time, left_j, right_j)."),
+    ] = None,
+    out: OutOption = Path("out"),
+) -> None:
+    """Write the stimulation of every joint as emg.png and emg.csv (thesis fig 2.16)."""
+    from salamuscle.report.curves import emg_figure
+
+    body = morphology.preset(robot, tail=not no_tail)
+    if recorded is not None:
+        record = emg.RecordedEMG.from_csv(recorded, n_joints=body.n_joints)
+        stimulation = record.resample(dt, duration=min(duration, record.time[-1] - record.time[0]))
+        title = f"Recorded EMG: {recorded.name}"
+    else:
+        lag = (
+            emg.phase_lag_profile_from_csv(phase_lags)
+            if phase_lags
+            else emg.default_phase_lag_profile()
+        )
+        pattern = emg.ReconstructedEMG.for_robot(
+            body, frequency=frequency, amplitude=amplitude, time_lag=time_lag, phase_lag=lag
+        )
+        stimulation = pattern.sample(duration, dt)
+        title = f"Reconstructed EMG, {body.name}, {frequency:g} Hz"
+    figure = emg_figure(stimulation, out / "emg.png", title)
+    table = out / "emg.csv"
+    header = ["time"] + [
+        f"{side}_{j}" for j in range(1, stimulation.n_joints + 1) for side in ("left", "right")
+    ]
+    data = np.column_stack([stimulation.time, stimulation.u.reshape(stimulation.time.size, -1)])
+    np.savetxt(table, data, delimiter=",", header=",".join(header), comments="", fmt="%.6g")
+    console.print(f"wrote {figure} and {table}")
+
+
+@app.command("muscle-curves")
+@_clean_errors
+def muscle_curves(
+    w: Annotated[
+        float | None, typer.Option(help="Force-length width w (default: the robot's, eq. 3.4).")
+    ] = None,
+    out: OutOption = Path("out"),
+) -> None:
+    """Write the muscle properties and the w rescaling as PNG (thesis figs 3.20, 3.27, 3.28)."""
+    from salamuscle import validation
+    from salamuscle.report.curves import muscle_curve_figures
+
+    if w is not None:
+        validation.positive("w", w)
+    for path in muscle_curve_figures(out, w):
+        console.print(f"wrote {path}")

@@ -1,0 +1,318 @@
+"""Muscle stimulation: EMG reconstructed from Delvolve's tables (thesis 2.3), or recorded.
+
+A stimulation ``u`` is dimensionless in [0, 1] and laid out as (time, joint, side) with
+side 0 = left muscle and side 1 = right muscle (`LEFT`, `RIGHT`). Times are in s,
+frequencies in Hz, positions along the body in BL from the snout tip, phases in cycles.
+
+Reconstruction: each muscle fires one half-sine burst per cycle, of amplitude 0.8, lasting
+the duty cycle found at its joint's position (Delvolve's three tables averaged per position,
+linearly interpolated, held constant beyond the measured range). A burst starts at the
+rostrocaudal phase lag of its position relative to the first joint, plus a global time lag;
+the left side fires half a cycle after the right.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike
+
+from salamuscle import reference, validation
+from salamuscle.errors import InputError
+from salamuscle.morphology import Robot
+
+LEFT, RIGHT = 0, 1
+BURST_AMPLITUDE = 0.8  # thesis 2.3: leaves room to raise activation with frequency
+LEFT_LAG_CYCLES = 0.5
+DEFAULT_LAG_CYCLES_PER_BL = 1.0  # assumption (MODEL.md 3): Delvolve's fig 6 is not in the text
+
+
+@njit(cache=True)
+def half_sine_burst_kernel(t, frequency, onset_cycles, duty, amplitude):
+    """Stimulation at time t (s) of a muscle bursting once a cycle, from ``onset_cycles``."""
+    phase = frequency * t - onset_cycles
+    s = phase - math.floor(phase)
+    if s < duty:
+        return amplitude * math.sin(math.pi * s / duty)
+    return 0.0
+
+
+@njit(cache=True)
+def _bursts(time, frequency, onsets, duty, amplitude):
+    n_joints = onsets.shape[0]
+    out = np.empty((time.size, n_joints, 2))
+    for k in range(time.size):
+        for j in range(n_joints):
+            for side in range(2):
+                out[k, j, side] = half_sine_burst_kernel(
+                    time[k], frequency, onsets[j, side], duty[j], amplitude
+                )
+    return out
+
+
+@dataclass(frozen=True)
+class Stimulation:
+    """Stimulation sampled on a uniform time grid: ``u`` is (len(time), n_joints, 2)."""
+
+    time: np.ndarray
+    u: np.ndarray
+
+    @property
+    def n_joints(self) -> int:
+        return self.u.shape[1]
+
+    @property
+    def dt(self) -> float:
+        return float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
+
+
+@dataclass(frozen=True)
+class BodyProfile:
+    """A quantity along the body: ``value`` at ``position_bl``, interpolated linearly and
+    held constant beyond the first and last positions."""
+
+    position_bl: np.ndarray
+    value: np.ndarray
+    source: str
+
+    def __post_init__(self) -> None:
+        pos = validation.finite(f"{self.source}: position_bl", self.position_bl, " BL")
+        validation.finite(f"{self.source}: value", self.value)
+        if pos.size == 0 or pos.shape != np.shape(self.value):
+            raise InputError(
+                f"{self.source}: needs as many values as positions, at least one, "
+                f"got {pos.size} positions and {np.size(self.value)} values."
+            )
+        if np.any(np.diff(pos) <= 0):
+            raise InputError(f"{self.source}: positions must increase strictly along the body.")
+
+    def at(self, position_bl: ArrayLike) -> np.ndarray:
+        return np.interp(np.asarray(position_bl, dtype=float), self.position_bl, self.value)
+
+
+def duty_cycle_profile() -> BodyProfile:
+    """Delvolve's duty cycles (thesis A.4), averaged over the three tables, against BL."""
+    positions_svl, duty = reference.delvolve_duty_cycles().mean_by_position()
+    svl_per_bl = reference.morphometrics().svl_per_bl
+    return BodyProfile(
+        positions_svl * svl_per_bl, duty, "Delvolve et al. 1997 duty cycles (thesis A.4), mean"
+    )
+
+
+def default_phase_lag_profile(lag_cycles_per_bl: float = DEFAULT_LAG_CYCLES_PER_BL) -> BodyProfile:
+    """ASSUMED rostrocaudal lag: a constant ``lag_cycles_per_bl`` cycles per BL (default 1).
+
+    Delvolve's measured lags (their fig 6) are not in the thesis text; replace this with
+    `phase_lag_profile_from_csv` when a measured table is at hand.
+    """
+    lag = float(validation.finite("lag_cycles_per_bl", lag_cycles_per_bl, " cycles/BL"))
+    return BodyProfile(
+        np.array([0.0, 1.0]),
+        np.array([0.0, lag]),
+        f"default phase lag: {lag:g} cycle/BL (assumption, not measured)",
+    )
+
+
+def phase_lag_profile_from_csv(path: str | Path) -> BodyProfile:
+    """A user table of the phase lag along the body: columns ``position_bl``, ``lag_cycles``."""
+    columns = _read_numeric_csv(path, ("position_bl", "lag_cycles"))
+    return BodyProfile(columns["position_bl"], columns["lag_cycles"], f"phase lag from {path}")
+
+
+@dataclass(frozen=True)
+class ReconstructedEMG:
+    """Half-sine EMG bursts for muscles at ``joint_positions_bl``, built from profiles.
+
+    ``time_lag`` (s, in [0, 1/frequency)) delays every channel; ``left_lag_cycles`` is the
+    delay of each left muscle behind its right partner.
+    """
+
+    joint_positions_bl: np.ndarray
+    frequency: float = 1.0
+    amplitude: float = BURST_AMPLITUDE
+    time_lag: float = 0.0
+    duty_cycle: BodyProfile = field(default_factory=duty_cycle_profile)
+    phase_lag: BodyProfile = field(default_factory=default_phase_lag_profile)
+    left_lag_cycles: float = LEFT_LAG_CYCLES
+
+    def __post_init__(self) -> None:
+        pos = validation.finite("joint position", self.joint_positions_bl, " BL")
+        if pos.ndim != 1 or pos.size == 0:
+            raise InputError("joint positions must be a non-empty list of positions in BL.")
+        object.__setattr__(self, "joint_positions_bl", pos)
+        validation.positive("frequency", self.frequency, " Hz")
+        validation.in_closed("EMG amplitude", self.amplitude, 0.0, 1.0)
+        period = 1.0 / self.frequency
+        if not 0.0 <= self.time_lag < period:
+            raise InputError(
+                f"time_lag must lie in [0, {period:g}) s (one period at {self.frequency:g} Hz), "
+                f"got {self.time_lag:g} s."
+            )
+        validation.in_open("duty cycle", self.duty_cycles, 0.0, 1.0)
+        validation.finite("left_lag_cycles", self.left_lag_cycles, " cycles")
+
+    @classmethod
+    def for_robot(cls, robot: Robot, **options) -> ReconstructedEMG:
+        """The reconstructed EMG at the actuated joints of ``robot``."""
+        return cls(robot.joint_positions_bl, **options)
+
+    @property
+    def n_joints(self) -> int:
+        return self.joint_positions_bl.size
+
+    @property
+    def duty_cycles(self) -> np.ndarray:
+        """Duty cycle of each joint's muscles (fraction of a cycle)."""
+        return self.duty_cycle.at(self.joint_positions_bl)
+
+    @property
+    def onset_cycles(self) -> np.ndarray:
+        """Burst onset of each muscle in cycles, (n_joints, 2) with columns left, right."""
+        lag = self.phase_lag.at(self.joint_positions_bl)
+        right = lag - lag[0] + self.frequency * self.time_lag
+        return np.stack([right + self.left_lag_cycles, right], axis=1)
+
+    def at(self, time: ArrayLike) -> np.ndarray:
+        """Stimulation at the given times (s): (len(time), n_joints, 2)."""
+        t = np.atleast_1d(validation.finite("time", time, " s"))
+        return _bursts(t, self.frequency, self.onset_cycles, self.duty_cycles, self.amplitude)
+
+    def sample(self, duration: float, dt: float) -> Stimulation:
+        """Stimulation on the grid 0, dt, ..., up to ``duration`` (s) inclusive."""
+        return Stimulation(*_grid_and(self.at, duration, dt))
+
+
+def _grid_and(sampler, duration: float, dt: float):
+    duration = float(validation.positive("duration", duration, " s"))
+    dt = float(validation.positive("dt", dt, " s"))
+    time = np.arange(math.floor(duration / dt + 1e-9) + 1) * dt
+    return time, sampler(time)
+
+
+@dataclass(frozen=True)
+class RecordedEMG:
+    """A recorded (rectified, normalised) EMG: ``u`` is (len(time), n_joints, 2) in [0, 1]."""
+
+    time: np.ndarray
+    u: np.ndarray
+    source: str = "recorded EMG"
+
+    @classmethod
+    def from_csv(cls, path: str | Path, n_joints: int | None = None) -> RecordedEMG:
+        """Read a CSV with a ``time`` column (s) and ``left_j``, ``right_j`` for j = 1..n.
+
+        With ``n_joints`` given, every one of its 2 n channels must be present; otherwise
+        n is the largest j for which both channels exist, and none may be missing below it.
+        """
+        header = _header(path)
+        if n_joints is None:
+            n_joints = 0
+            while f"left_{n_joints + 1}" in header or f"right_{n_joints + 1}" in header:
+                n_joints += 1
+            if n_joints == 0:
+                raise InputError(f"{path}: no EMG channel columns (left_1, right_1, ...).")
+        channels = [f"{side}_{j}" for j in range(1, n_joints + 1) for side in ("left", "right")]
+        columns = _read_numeric_csv(path, ("time", *channels))
+        time = columns["time"]
+        if time.size < 2 or np.any(np.diff(time) <= 0):
+            raise InputError(f"{path}: column 'time' must increase strictly, over 2 rows or more.")
+        u = np.stack(
+            [
+                np.stack([columns[f"left_{j}"], columns[f"right_{j}"]], axis=1)
+                for j in range(1, n_joints + 1)
+            ],
+            axis=1,
+        )
+        bad = (u < 0) | (u > 1)
+        if bad.any():
+            row, joint, side = (int(i[0]) for i in np.nonzero(bad))
+            column = f"{('left', 'right')[side]}_{joint + 1}"
+            raise InputError(
+                f"{path}: row {row + 2}, column '{column}' holds {u[row, joint, side]:g}; "
+                "a stimulation must lie in [0, 1]."
+            )
+        return cls(time, u, str(path))
+
+    @property
+    def n_joints(self) -> int:
+        return self.u.shape[1]
+
+    def at(self, time: ArrayLike, periodic: bool = False) -> np.ndarray:
+        """Linear interpolation at the given times (s); ``periodic`` repeats the recording."""
+        t = np.atleast_1d(validation.finite("time", time, " s"))
+        t0, t1 = self.time[0], self.time[-1]
+        if periodic:
+            t = t0 + np.mod(t - t0, t1 - t0)
+        elif t.min() < t0 - 1e-12 or t.max() > t1 + 1e-12:
+            raise InputError(
+                f"{self.source} covers {t0:g} to {t1:g} s, but {t.min():g} to {t.max():g} s "
+                "was asked; shorten the run or pass periodic=True."
+            )
+        flat = self.u.reshape(self.time.size, -1)
+        out = np.stack([np.interp(t, self.time, flat[:, c]) for c in range(flat.shape[1])], 1)
+        return out.reshape(t.size, *self.u.shape[1:])
+
+    def resample(
+        self, dt: float, duration: float | None = None, periodic: bool = False
+    ) -> Stimulation:
+        """The recording on the grid t0, t0 + dt, ... over ``duration`` s (default: all of it)."""
+        span = self.time[-1] - self.time[0] if duration is None else duration
+        time, u = _grid_and(lambda t: self.at(self.time[0] + t, periodic), span, dt)
+        return Stimulation(time, u)
+
+
+def _header(path: str | Path) -> list[str]:
+    try:
+        with open(path, newline="", encoding="utf-8") as f:
+            row = next(csv.reader(_data_lines(f)), None)
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}.") from None
+    if row is None:
+        raise InputError(f"{path} is empty.")
+    return [c.strip() for c in row]
+
+
+def _data_lines(f):
+    return (line for line in f if not line.lstrip().startswith("#") and line.strip())
+
+
+def _read_numeric_csv(path: str | Path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Columns ``required`` of a CSV as float arrays; '#' lines are comments."""
+    header = _header(path)
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{path} has no column {missing[0]!r} (found: {', '.join(header)}).")
+    index = {name: header.index(name) for name in required}
+    values: dict[str, list[float]] = {name: [] for name in required}
+    with open(path, newline="", encoding="utf-8") as f:
+        lines = _data_lines(f)
+        next(lines)
+        for row_number, row in enumerate(csv.reader(lines), start=2):
+            for name, i in index.items():
+                cell = row[i].strip() if i < len(row) else ""
+                if not cell:
+                    raise InputError(
+                        f"{path}: row {row_number}, column {name!r} is empty; "
+                        "every value must be a finite number."
+                    )
+                try:
+                    value = float(cell)
+                except ValueError:
+                    raise InputError(
+                        f"{path}: row {row_number}, column {name!r} holds {cell!r}, "
+                        "which is not a number."
+                    ) from None
+                if not math.isfinite(value):
+                    raise InputError(
+                        f"{path}: row {row_number}, column {name!r} is {cell!r}; "
+                        "every value must be a finite number."
+                    )
+                values[name].append(value)
+    if not values[required[0]]:
+        raise InputError(f"{path} has a header but no data rows.")
+    return {name: np.array(v) for name, v in values.items()}

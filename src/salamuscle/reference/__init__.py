@@ -1,0 +1,207 @@
+"""The thesis tables the model needs, packaged as CSV files with typed loaders.
+
+Each file starts with a line ``# source: ...`` naming where its numbers come from; every
+loaded table keeps that text in its ``source`` field. Positions are as the thesis gives
+them (SVL for Delvolve's EMG, joint index for the robot); conversion to BL is done by
+the callers with `morphometrics().svl_per_bl`.
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+
+import numpy as np
+
+__all__ = [
+    "DutyCycleTables",
+    "JointProfile",
+    "Morphometrics",
+    "SegmentWidths",
+    "TargetKinematics",
+    "delvolve_duty_cycles",
+    "morphometrics",
+    "shaped_widths",
+    "tail_spring_constants",
+    "target_kinematics",
+    "weight_profile",
+    "width_profile",
+]
+
+
+@cache
+def _read(name: str) -> tuple[str, dict[str, list[str]]]:
+    text = resources.files(__package__).joinpath("data", name).read_text(encoding="utf-8")
+    first, _, body = text.partition("\n")
+    source = first.removeprefix("# source:").strip()
+    rows = list(csv.DictReader(body.splitlines()))
+    columns = {key: [row[key] for row in rows] for key in rows[0]}
+    return source, columns
+
+
+def _floats(cells: list[str]) -> np.ndarray:
+    # Tables are cached and shared: read-only arrays keep one caller from editing another's.
+    arr = np.array([float(c) if c.strip() else np.nan for c in cells])
+    arr.flags.writeable = False
+    return arr
+
+
+@dataclass(frozen=True)
+class TargetKinematics:
+    """Median salamander joint kinematics at 1 Hz (thesis table 2.1).
+
+    ``phase_lag_rad[j]`` is the lag of joint j behind joint j-1 (NaN for the first joint).
+    """
+
+    joint: np.ndarray
+    amplitude_max_rad: np.ndarray
+    amplitude_sinefit_rad: np.ndarray
+    phase_lag_rad: np.ndarray
+    source: str
+
+    @property
+    def cumulative_phase_rad(self) -> np.ndarray:
+        """Phase Phi_j of each joint behind joint 1 (rad): the summed lags, 0 for joint 1."""
+        return np.concatenate([[0.0], np.cumsum(self.phase_lag_rad[1:])])
+
+    def desired_angles(
+        self, time: np.ndarray, frequency: float = 1.0, amplitude: str = "max"
+    ) -> np.ndarray:
+        """theta_j(t) = A_j sin(2 pi f t - Phi_j) in rad, shape (len(time), n_joints).
+
+        ``amplitude`` is ``"max"`` for the (max-min)/2 row (the thesis' choice) or
+        ``"sinefit"`` for the sine-fit row.
+        """
+        amp = {"max": self.amplitude_max_rad, "sinefit": self.amplitude_sinefit_rad}[amplitude]
+        phase = 2 * np.pi * frequency * np.asarray(time, dtype=float)[:, None]
+        return amp * np.sin(phase - self.cumulative_phase_rad)
+
+
+@dataclass(frozen=True)
+class DutyCycleTables:
+    """Delvolve's EMG burst and cycle durations by position along the body (thesis A.4).
+
+    One row per (cycle-duration class, position) that the thesis reports; positions in SVL.
+    """
+
+    position_svl: np.ndarray
+    cycle_duration_ms: np.ndarray
+    burst_duration_ms: np.ndarray
+    source: str
+
+    @property
+    def duty_cycle(self) -> np.ndarray:
+        """Burst duration over cycle duration for every row (fraction of a cycle)."""
+        return self.burst_duration_ms / self.cycle_duration_ms
+
+    @property
+    def cycle_classes_ms(self) -> np.ndarray:
+        """The distinct cycle durations (ms), one per table of appendix A.4."""
+        return np.unique(self.cycle_duration_ms)
+
+    def mean_by_position(self) -> tuple[np.ndarray, np.ndarray]:
+        """Positions (SVL, ascending) and the duty cycle averaged over the tables there."""
+        positions = np.unique(self.position_svl)
+        duty = self.duty_cycle
+        means = np.array([duty[self.position_svl == p].mean() for p in positions])
+        return positions, means
+
+
+@dataclass(frozen=True)
+class JointProfile:
+    """One value per joint or tail joint, numbered from 1 (thesis tables 4.1, 4.3, 4.4)."""
+
+    joint: np.ndarray
+    value: np.ndarray
+    source: str
+
+
+@dataclass(frozen=True)
+class SegmentWidths:
+    """Widths of the shaped robot's head and segments 1..8 (thesis table 4.2), in m."""
+
+    segment: tuple[str, ...]
+    width_m: np.ndarray
+    source: str
+
+
+@dataclass(frozen=True)
+class Morphometrics:
+    """Body ratios: SVL/BL of the robot and body width/BL of the X-ray salamander."""
+
+    svl_per_bl: float
+    width_per_bl: float
+    source: str
+
+
+@cache
+def target_kinematics() -> TargetKinematics:
+    """Thesis table 2.1: amplitudes ((max-min)/2 and sine fit) and phase lags, rad."""
+    source, col = _read("target_kinematics.csv")
+    return TargetKinematics(
+        joint=np.array([int(j) for j in col["joint"]]),
+        amplitude_max_rad=_floats(col["amplitude_max_rad"]),
+        amplitude_sinefit_rad=_floats(col["amplitude_sinefit_rad"]),
+        phase_lag_rad=_floats(col["phase_lag_rad"]),
+        source=source,
+    )
+
+
+@cache
+def delvolve_duty_cycles() -> DutyCycleTables:
+    """Thesis appendix A.4: the three tables of EMG burst and cycle durations."""
+    source, col = _read("delvolve_duty_cycles.csv")
+    return DutyCycleTables(
+        position_svl=_floats(col["position_svl"]),
+        cycle_duration_ms=_floats(col["cycle_duration_ms"]),
+        burst_duration_ms=_floats(col["burst_duration_ms"]),
+        source=source,
+    )
+
+
+def _joint_profile(name: str, column: str) -> JointProfile:
+    source, col = _read(name)
+    return JointProfile(
+        joint=np.array([int(j) for j in col["joint"]]), value=_floats(col[column]), source=source
+    )
+
+
+@cache
+def tail_spring_constants() -> JointProfile:
+    """Thesis table 4.1: rotational stiffness of the 10 tail joints, N*m/rad."""
+    return _joint_profile("tail_springs.csv", "stiffness_nm_per_rad")
+
+
+@cache
+def width_profile() -> JointProfile:
+    """Thesis table 4.3: body width at each joint scaled to [0, 1] (profiles r)."""
+    return _joint_profile("width_profile.csv", "value")
+
+
+@cache
+def weight_profile() -> JointProfile:
+    """Thesis table 4.4: body mass at each joint scaled to [0, 1] (profiles F_max)."""
+    return _joint_profile("weight_profile.csv", "value")
+
+
+@cache
+def shaped_widths() -> SegmentWidths:
+    """Thesis table 4.2: widths of the shaped robot's head and 8 segments, in m."""
+    source, col = _read("shaped_widths.csv")
+    return SegmentWidths(
+        segment=tuple(col["segment"]), width_m=_floats(col["width_cm"]) / 100.0, source=source
+    )
+
+
+@cache
+def morphometrics() -> Morphometrics:
+    """SVL/BL ratio of the robot (thesis A.2) and width/BL of the salamander (thesis 4.2.2)."""
+    source, col = _read("morphometrics.csv")
+    values = dict(zip(col["quantity"], _floats(col["value"]), strict=True))
+    return Morphometrics(
+        svl_per_bl=float(values["svl_per_bl"]),
+        width_per_bl=float(values["width_per_bl"]),
+        source=source,
+    )

@@ -1,0 +1,1 @@
+"""Figures and reports. Matplotlib runs headless (Agg); every function writes PNG files."""

@@ -1,0 +1,65 @@
+"""The command line, run as a user would: a real subprocess, exit codes, files written."""
+
+import subprocess
+import sys
+
+import pytest
+
+
+def run(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "salamuscle", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+def test_info_prints_presets_and_tables():
+    result = run("info")
+    assert result.returncode == 0, result.stderr
+    for text in ("salamander-shaped", "realistic-30", "0.462", "22.50", "0.902", "robot w = 0.63"):
+        assert text in result.stdout
+
+
+def test_emg_and_muscle_curves_write_pngs(tmp_path):
+    assert run("emg", "--out", str(tmp_path), "--frequency", "1.2").returncode == 0
+    assert run("muscle-curves", "--out", str(tmp_path)).returncode == 0
+    for name in ("emg.png", "emg.csv", "muscle_properties.png", "w_rescaling.png", "w_effect.png"):
+        data = (tmp_path / name).read_bytes()
+        assert len(data) > 1000
+    assert (tmp_path / "emg.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    header = (tmp_path / "emg.csv").read_text().splitlines()[0]
+    assert header.startswith("time,left_1,right_1")
+
+
+def test_emg_csv_round_trips_as_recorded_emg(tmp_path):
+    assert run("emg", "--out", str(tmp_path / "a"), "--duration", "1").returncode == 0
+    result = run("emg", "--recorded", str(tmp_path / "a" / "emg.csv"), "--out", str(tmp_path / "b"))
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "b" / "emg.png").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["emg", "--frequency", "-1"], "frequency must be > 0"),
+        (["emg", "--robot", "newt"], "unknown robot preset"),
+        (["emg", "--time-lag", "2"], "time_lag"),
+        (["emg", "--recorded", "missing.csv"], "cannot read"),
+        (["muscle-curves", "--w", "-0.5"], "w must be > 0"),
+    ],
+)
+def test_bad_input_exits_2_with_one_sentence_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "out"
+    result = run(*args, "--out", str(out), cwd=tmp_path)
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def test_bad_recorded_file_from_cli(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("time,left_1,right_1,left_2,right_2\n0,0.1,x,0,0\n")
+    result = run("emg", "--robot", "fish", "--recorded", str(bad), "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    assert "holds 'x', which is not a number" in result.stderr
