@@ -8,7 +8,9 @@ last module; its first spring is the fixation of the tail to that module.
 
 from __future__ import annotations
 
+import tomllib
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
@@ -86,6 +88,15 @@ class Robot:
             object.__setattr__(self, "reference_length", self.length)
         if not self.reference_length > 0:
             raise InputError(f"reference_length must be > 0 m, got {self.reference_length!r}.")
+        # Limb modules are actuated like body ones; only the head leads and only tail plates
+        # follow the actuated chain.
+        if self.modules[0].kind != "head" or any(
+            m.kind in ("head", "tail") for m in self.modules[1:]
+        ):
+            raise InputError(
+                f"robot {self.name!r}: the first module must be the head and no other module "
+                "may be a head or a tail plate."
+            )
 
     @property
     def n_joints(self) -> int:
@@ -203,3 +214,74 @@ def preset(name: str, tail: bool = True) -> Robot:
     if name not in PRESETS:
         raise InputError(f"unknown robot preset {name!r}; choose one of {', '.join(PRESETS)}.")
     return PRESETS[name](tail)
+
+
+_MODULE_KEYS = {"kind", "length", "width", "height", "mass"}
+_TAIL_KEYS = {"segments", "length", "height", "thickness", "density", "stiffness"}
+_ROBOT_KEYS = {"name", "reference_length", "modules", "tail"}
+
+
+def _check_keys(where: str, table: dict, allowed: set[str], required: set[str]) -> None:
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        raise InputError(
+            f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}."
+        )
+    missing = sorted(required - set(table))
+    if missing:
+        raise InputError(f"{where}: missing key {missing[0]!r}.")
+
+
+def _number(where: str, key: str, value) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise InputError(f"{where}: {key} must be a number, got {value!r}.")
+    return float(value)
+
+
+def robot_from_toml(path: str | Path) -> Robot:
+    """Read a robot description (docs/formats.md): modules from the head back, optional tail.
+
+    Every module needs kind, length, width, height and mass (m, kg); the tail needs
+    segments, length, height, thickness (m), density (kg/m^3) and one spring constant per
+    segment (N*m/rad). Unknown keys and inconsistent values are refused in one sentence.
+    """
+    try:
+        with open(path, "rb") as f:
+            data = tomllib.load(f)
+    except OSError as exc:
+        raise InputError(f"cannot read {path}: {exc.strerror}.") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path} is not valid TOML: {exc}.") from None
+    _check_keys(str(path), data, _ROBOT_KEYS, {"name", "modules"})
+    modules = data["modules"]
+    if not isinstance(modules, list) or not all(isinstance(m, dict) for m in modules):
+        raise InputError(f"{path}: modules must be a list of [[modules]] tables.")
+    built = []
+    for i, m in enumerate(modules, start=1):
+        where = f"{path}: module {i}"
+        _check_keys(where, m, _MODULE_KEYS, _MODULE_KEYS)
+        built.append(
+            Module(
+                str(m["kind"]),
+                *(_number(where, k, m[k]) for k in ("length", "width", "height", "mass")),
+            )
+        )
+    tail = None
+    if "tail" in data:
+        t = data["tail"]
+        where = f"{path}: tail"
+        _check_keys(where, t, _TAIL_KEYS, _TAIL_KEYS)
+        count = t["segments"]
+        if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+            raise InputError(f"{where}: segments must be a whole number >= 1, got {count!r}.")
+        length, height, thickness, density = (
+            _number(where, k, t[k]) for k in ("length", "height", "thickness", "density")
+        )
+        seg = length / count
+        plate = Module("tail", seg, thickness, height, seg * height * thickness * density)
+        stiffness = t["stiffness"]
+        if not isinstance(stiffness, list):
+            raise InputError(f"{where}: stiffness must be a list of {count} numbers.")
+        tail = Tail((plate,) * count, tuple(_number(where, "stiffness", k) for k in stiffness))
+    reference_length = _number(str(path), "reference_length", data.get("reference_length", 0.0))
+    return Robot(str(data["name"]), tuple(built), tail, reference_length)

@@ -59,6 +59,40 @@ force_length_kernel = njit(cache=True)(_force_length)
 force_velocity_kernel = njit(cache=True)(_force_velocity)
 
 
+def _passive_force_slope(l, f_max, l_opt, w):
+    # dF_pe/dl (N/m).
+    if l <= l_opt:
+        return 0.0
+    return 2.0 * f_max * (l - l_opt) / (l_opt * w) ** 2
+
+
+def _force_length_log_slope(l, l_opt, w):
+    # d ln(f_l)/dl (1/m) = 3 c |x| x / (l_opt w), x = (l - l_opt)/(l_opt w).
+    x = (l - l_opt) / (l_opt * w)
+    return 3.0 * C_FORCE_LENGTH * x * abs(x) / (l_opt * w)
+
+
+def _force_length_slope(l, l_opt, w):
+    # df_l/dl (1/m).
+    return force_length_kernel(l, l_opt, w) * force_length_log_slope_kernel(l, l_opt, w)
+
+
+def _force_velocity_slope(v, v_max):
+    # df_v/dv (s/m), the branch of the side v is on (v = 0 belongs to lengthening).
+    if v >= v_max:
+        return 0.0
+    if v > 0.0:
+        return -v_max * (1.0 + K_CURVATURE) / (v_max + K_CURVATURE * v) ** 2
+    denominator = ECCENTRIC_SLOPE * K_CURVATURE * v - v_max
+    return -(N_ECCENTRIC - 1.0) * v_max * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE) / denominator**2
+
+
+passive_force_slope_kernel = njit(cache=True)(_passive_force_slope)
+force_length_log_slope_kernel = njit(cache=True)(_force_length_log_slope)
+force_length_slope_kernel = njit(cache=True)(_force_length_slope)
+force_velocity_slope_kernel = njit(cache=True)(_force_velocity_slope)
+
+
 def _contractile_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
     return (
         f_max

@@ -1,0 +1,114 @@
+"""Engine throughput against MuJoCo doing the same work as far as MuJoCo can.
+
+salamuscle: P = 200 parameter sets, the salamander robot with its tail, Hill muscles driven
+by the reconstructed EMG at 1 Hz, water (drag and added mass), 10 s at the default step.
+
+MuJoCo (same process, same machine): the same chain (19 bodies, the same masses and
+inertias, the tail springs), MuJoCo's native muscle actuators (two per joint on
+fixed-length tendons, driven by the same stimulation), its ellipsoid fluid model, the
+implicitfast integrator, `mujoco.rollout` with 2 threads over 200 copies. MuJoCo's step is
+the largest of 0.5, 1 and 2 ms that stays finite for every copy (a larger step is not
+offered to it than to salamuscle).
+
+The last line is exactly:
+sim_seconds_per_wall_second=X mujoco_sim_seconds_per_wall_second=Y ratio=Z
+
+    python benchmarks/engine_throughput.py [--sets 200] [--duration 10]
+"""
+
+import argparse
+import time
+
+import numpy as np
+
+from salamuscle import morphology
+from salamuscle.emg import ReconstructedEMG
+from salamuscle.simulate import DEFAULT_DT, MuscleParameters, pack_joints, pack_links, simulate
+from salamuscle.water import VACUUM, Water
+
+
+def salamuscle_rate(n_sets: int, duration: float) -> float:
+    robot = morphology.preset("salamander")
+    params = MuscleParameters.uniform(robot.n_joints, n_sets=n_sets)
+    simulate(robot, MuscleParameters.uniform(robot.n_joints, n_sets=2), duration=0.1)  # compile
+    start = time.perf_counter()
+    traj = simulate(robot, params, duration=duration, record_muscles=False, energy_model=None)
+    wall = time.perf_counter() - start
+    assert traj.ok.all()
+    return n_sets * duration / wall
+
+
+def mujoco_xml(robot, timestep: float) -> str:
+    links = pack_links(robot, VACUUM)
+    joints = pack_joints(robot)
+    n = links.shape[0]
+    body = ""
+    for i in range(n - 1, -1, -1):
+        length, mass, inertia = links[i, 0], links[i, 2], links[i, 4]
+        width = robot.modules[i].width if i < len(robot.modules) else 0.001
+        height = robot.modules[i].height if i < len(robot.modules) else 0.059
+        geom = (f'<geom type="box" size="{length / 2} {width / 2} {height / 2}" '
+                f'pos="{-length / 2} 0 0" mass="{mass}" fluidshape="ellipsoid"/>')
+        inertial = f'<inertial pos="{-length / 2} 0 0" mass="{mass}" diaginertia="{inertia} {inertia} {inertia}"/>'
+        if i == 0:
+            joint = ('<joint name="x" type="slide" axis="1 0 0"/><joint name="y" type="slide" '
+                     'axis="0 1 0"/><joint name="yaw" type="hinge" axis="0 0 1"/>')
+            pos = "0 0 0"
+        else:
+            joint = (f'<joint name="j{i}" type="hinge" axis="0 0 -1" '
+                     f'stiffness="{joints[i - 1, 0]}" range="-1.5708 1.5708" limited="true"/>')
+            pos = f"{-links[i - 1, 0]} 0 0"
+        body = f'<body pos="{pos}">{joint}{inertial}{geom}{body}</body>'
+    tendons = ""
+    actuators = ""
+    for j in range(1, robot.n_joints + 1):
+        for side, coef in (("left", -0.0475), ("right", 0.0475)):
+            tendons += f'<fixed name="{side}{j}"><joint joint="j{j}" coef="{coef}"/></fixed>'
+            actuators += (f'<muscle name="{side}{j}" tendon="{side}{j}" force="30" '
+                          'lengthrange="-0.07 0.07" range="0.5 1.6" timeconst="0.01 0.05"/>')
+    return (f'<mujoco><option timestep="{timestep}" gravity="0 0 0" density="1000" '
+            f'viscosity="0.0009" integrator="implicitfast"><flag contact="disable"/></option>'
+            f'<worldbody>{body}</worldbody><tendon>{tendons}</tendon>'
+            f'<actuator>{actuators}</actuator></mujoco>')
+
+
+def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
+    import mujoco
+    from mujoco import rollout
+
+    robot = morphology.preset("salamander")
+    pattern = ReconstructedEMG.for_robot(robot)
+    for timestep in (2e-3, 1e-3, 5e-4):
+        model = mujoco.MjModel.from_xml_string(mujoco_xml(robot, timestep))
+        n_steps = round(duration / timestep)
+        u = pattern.at(np.arange(n_steps) * timestep)  # (steps, joints, side)
+        ctrl = np.ascontiguousarray(np.broadcast_to(u.reshape(n_steps, -1),
+                                                    (n_sets, n_steps, u.shape[1] * 2)))
+        data = [mujoco.MjData(model) for _ in range(2)]
+        state0 = np.zeros((n_sets, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
+        state0[:, 0] = 0.0
+        with rollout.Rollout(nthread=2) as runner:
+            start = time.perf_counter()
+            states, _ = runner.rollout([model] * n_sets, data, state0, ctrl)
+            wall = time.perf_counter() - start
+        if np.all(np.isfinite(states)):
+            return n_sets * duration / wall, timestep
+    return float("nan"), float("nan")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--sets", type=int, default=200)
+    parser.add_argument("--duration", type=float, default=10.0)
+    args = parser.parse_args()
+    _ = Water()
+    x = salamuscle_rate(args.sets, args.duration)
+    y, mj_step = mujoco_rate(args.sets, args.duration)
+    print(f"salamuscle: step {DEFAULT_DT * 1e3:g} ms; MuJoCo: step {mj_step * 1e3:g} ms, "
+          "implicitfast, 2 threads")
+    print(f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.0f} "
+          f"ratio={x / y:.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,34 @@
+"""The compiled, batched simulator (numba). It imports only the muscle, energy and EMG
+kernels: robots and parameters reach it packed into flat arrays by `salamuscle.simulate`."""
+
+from salamuscle.engine.batch import (
+    INTEGRATOR_EULER,
+    INTEGRATOR_EXTRAPOLATED,
+    MODE_MUSCLE,
+    MODE_PD,
+    MODE_PRESCRIBED,
+    STIM_BURSTS,
+    STIM_TABLE,
+    rollout,
+)
+from salamuscle.engine.dynamics import (
+    LINK_COLUMNS,
+    accelerations,
+    energy_momentum,
+    generalized_accelerations,
+)
+
+__all__ = [
+    "INTEGRATOR_EULER",
+    "INTEGRATOR_EXTRAPOLATED",
+    "LINK_COLUMNS",
+    "MODE_MUSCLE",
+    "MODE_PD",
+    "MODE_PRESCRIBED",
+    "STIM_BURSTS",
+    "STIM_TABLE",
+    "accelerations",
+    "energy_momentum",
+    "generalized_accelerations",
+    "rollout",
+]

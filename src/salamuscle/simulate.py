@@ -1,0 +1,474 @@
+"""The public entry: ``simulate(robot, params, stimulation, ...) -> Trajectory``.
+
+This module packs the descriptions (robot, water, muscle parameters, stimulation, mode)
+into the flat arrays the compiled engine takes, and unpacks what it records.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from salamuscle import engine, validation
+from salamuscle.emg import ReconstructedEMG, RecordedEMG, Stimulation
+from salamuscle.energy import MODELS, SLOW_FIBRE_FRACTION
+from salamuscle.engine import batch, dynamics
+from salamuscle.errors import InputError
+from salamuscle.joint import rescaled_w
+from salamuscle.morphology import Robot
+from salamuscle.muscle import V_MAX_PER_L_OPT
+from salamuscle.water import Water, link_hydrodynamics, links
+
+DEFAULT_DT = 2e-3  # s; chosen from the convergence study in docs/engine.md
+DEFAULT_RECORD_INTERVAL = 0.01  # s
+INTEGRATORS = {"extrapolated": engine.INTEGRATOR_EXTRAPOLATED, "euler": engine.INTEGRATOR_EULER}
+MODES = {
+    "muscle": engine.MODE_MUSCLE,
+    "passive": engine.MODE_MUSCLE,
+    "prescribed": engine.MODE_PRESCRIBED,
+    "pd": engine.MODE_PD,
+}
+# 3-point Gauss-Legendre along each link, as fractions of its length behind the front end.
+_GAUSS_S = np.array([0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6)])
+_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
+
+
+@dataclass(frozen=True)
+class MuscleParameters:
+    """Open muscle parameters of P sets: arrays (P, n_joints) of F_max (N), l_opt (m) and the
+    joint width r (m), and a per-set stimulation time lag (s, shape (P,))."""
+
+    f_max: np.ndarray
+    l_opt: np.ndarray
+    r: np.ndarray
+    time_lag: np.ndarray
+
+    def __post_init__(self) -> None:
+        f_max = np.atleast_2d(validation.at_least("f_max", self.f_max, 0.0, " N"))
+        l_opt = np.atleast_2d(validation.positive("l_opt", self.l_opt, " m"))
+        r = np.atleast_2d(validation.at_least("r", self.r, 0.0, " m"))
+        if not f_max.shape == l_opt.shape == r.shape:
+            raise InputError(
+                f"f_max, l_opt and r must have one shape (sets, joints), got {f_max.shape}, "
+                f"{l_opt.shape} and {r.shape}."
+            )
+        lag = np.broadcast_to(
+            validation.at_least("time_lag", self.time_lag, 0.0, " s"), f_max.shape[:1]
+        ).copy()
+        for name, value in (("f_max", f_max), ("l_opt", l_opt), ("r", r), ("time_lag", lag)):
+            object.__setattr__(self, name, value)
+
+    @classmethod
+    def uniform(
+        cls,
+        n_joints: int,
+        f_max: float = 30.0,
+        l_opt: float = 0.090,
+        r: float = 0.095,
+        time_lag: float = 0.0,
+        n_sets: int = 1,
+    ) -> MuscleParameters:
+        """The same values on every joint; defaults are the thesis' robot test (ch. 5)."""
+        shape = (n_sets, n_joints)
+        return cls(
+            np.full(shape, float(f_max)),
+            np.full(shape, float(l_opt)),
+            np.full(shape, float(r)),
+            np.full(n_sets, float(time_lag)),
+        )
+
+    @property
+    def n_sets(self) -> int:
+        return self.f_max.shape[0]
+
+    @property
+    def n_joints(self) -> int:
+        return self.f_max.shape[1]
+
+
+@dataclass(frozen=True)
+class JointWave:
+    """Joint angles theta_j(t) = A_j sin(2 pi f t - Phi_j): amplitudes (rad) and phases (rad),
+    shape (n_joints,) or (P, n_joints), and a frequency (Hz). Drives the prescribed and PD modes."""
+
+    amplitude: np.ndarray
+    phase: np.ndarray
+    frequency: float = 1.0
+
+    def __post_init__(self) -> None:
+        amp = np.atleast_2d(validation.finite("wave amplitude", self.amplitude, " rad"))
+        phase = np.atleast_2d(validation.finite("wave phase", self.phase, " rad"))
+        amp, phase = np.broadcast_arrays(amp, phase)
+        validation.positive("wave frequency", self.frequency, " Hz")
+        object.__setattr__(self, "amplitude", amp.copy())
+        object.__setattr__(self, "phase", phase.copy())
+
+    @classmethod
+    def travelling(cls, amplitude: ArrayLike, lag_per_joint: float, frequency: float = 1.0):
+        """A wave whose phase grows by ``lag_per_joint`` rad from each joint to the next."""
+        amp = np.asarray(amplitude, dtype=float)
+        return cls(amp, lag_per_joint * np.arange(amp.shape[-1]), frequency)
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """What a simulation recorded, P parameter sets at T instants.
+
+    Shapes: ``time`` (T,) s; ``head_pose`` (P, T, 3): snout-tip x, y (m) and heading (rad);
+    ``head_velocity`` (P, T, 3): their rates in the world (m/s, m/s, rad/s);
+    ``joint_angles``/``joint_velocities`` (P, T, n_joints_all) rad, rad/s, actuated joints first
+    then tail joints; ``points`` (P, T, n_links + 1, 2) m, snout tip, joints, tail tip;
+    ``activation``, ``muscle_length`` (m), ``muscle_velocity`` (m/s, > 0 shortening),
+    ``muscle_force`` (N), ``energy_rate`` (W) (P, T, n_actuated, 2), side 0 left, 1 right;
+    ``joint_torque`` (P, T, n_joints_all) N*m; ``energy`` (P, n_actuated, 2) J over the run;
+    ``ok`` (P,) False where a set's state stopped being finite.
+    """
+
+    time: np.ndarray
+    head_pose: np.ndarray
+    head_velocity: np.ndarray
+    joint_angles: np.ndarray
+    joint_velocities: np.ndarray
+    points: np.ndarray
+    activation: np.ndarray
+    muscle_length: np.ndarray
+    muscle_velocity: np.ndarray
+    muscle_force: np.ndarray
+    joint_torque: np.ndarray
+    energy_rate: np.ndarray
+    energy: np.ndarray
+    ok: np.ndarray
+    n_actuated: int
+    dt: float
+
+    @property
+    def actuated_angles(self) -> np.ndarray:
+        return self.joint_angles[..., : self.n_actuated]
+
+
+def pack_links(robot: Robot, water: Water) -> np.ndarray:
+    """Link table (n_links, `LINK_COLUMNS`) of the engine, water's added mass included."""
+    chain = links(robot)
+    hydro = link_hydrodynamics(robot, water)
+    table = np.empty((len(chain), dynamics.LINK_COLUMNS))
+    for i, link in enumerate(chain):
+        table[i, dynamics.LINK_LENGTH] = link.length
+        table[i, dynamics.LINK_COM] = 0.5 * link.length
+        table[i, dynamics.LINK_MASS_X] = link.mass
+        table[i, dynamics.LINK_MASS_Y] = link.mass + hydro.added_mass_normal[i]
+        # A box about the vertical axis, and the water's rotational added inertia.
+        table[i, dynamics.LINK_INERTIA] = (
+            link.mass * (link.length**2 + link.width**2) / 12 + hydro.added_inertia[i]
+        )
+        table[i, dynamics.LINK_DRAG_N] = hydro.normal_drag[i]
+        table[i, dynamics.LINK_DRAG_T] = hydro.tangential_drag[i]
+    return table
+
+
+def pack_joints(
+    robot: Robot, joint_damping: float = 0.0, limits: JointLimits | None = None
+) -> np.ndarray:
+    """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`)."""
+    limits = JointLimits() if limits is None else limits
+    n_links = len(links(robot))
+    table = np.zeros((n_links - 1, batch.JOINT_COLUMNS))
+    table[:, batch.JOINT_DAMPING] = joint_damping
+    table[: robot.n_joints, batch.JOINT_REST_LENGTH] = robot.segment_lengths
+    if robot.tail is not None:
+        table[robot.n_joints :, batch.JOINT_STIFFNESS] = robot.tail.stiffness
+    table[:, batch.JOINT_LIMIT] = limits.angle
+    table[:, batch.JOINT_LIMIT_STIFFNESS] = limits.stiffness
+    table[:, batch.JOINT_LIMIT_DAMPING] = limits.damping
+    return table
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Mechanical stops of every joint: beyond +-``angle`` (rad) a spring of ``stiffness``
+    (N*m/rad) and a damper of ``damping`` (N*m*s/rad) push back. The defaults (90 degrees)
+    are a choice: the thesis gives no range; without stops a joint whose muscles have a
+    tiny r folds the body over itself."""
+
+    angle: float = math.pi / 2
+    stiffness: float = 50.0
+    damping: float = 0.5
+
+    def __post_init__(self) -> None:
+        validation.in_open("joint limit", self.angle, 0.0, math.pi, " rad")
+        validation.at_least("joint limit stiffness", self.stiffness, 0.0, " N*m/rad")
+        validation.at_least("joint limit damping", self.damping, 0.0, " N*m*s/rad")
+
+
+def _per_set(name: str, value, n_sets: int, width: int, unit: str) -> np.ndarray:
+    arr = np.atleast_2d(validation.finite(name, value, unit))
+    if arr.shape[-1] != width or arr.shape[0] not in (1, n_sets):
+        raise InputError(
+            f"{name} needs {width} values per set (for {n_sets} sets), got shape {arr.shape}."
+        )
+    return np.ascontiguousarray(np.broadcast_to(arr, (n_sets, width)), dtype=float)
+
+
+def simulate(
+    robot: Robot,
+    params: MuscleParameters | None = None,
+    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | None = None,
+    duration: float = 10.0,
+    dt: float = DEFAULT_DT,
+    *,
+    mode: str = "muscle",
+    water: Water | None = None,
+    wave: JointWave | None = None,
+    pd_gains: tuple[float, float] = (20.0, 0.5),
+    initial_angles: ArrayLike | None = None,
+    initial_velocities: ArrayLike | None = None,
+    initial_head_velocity: ArrayLike | None = None,
+    initial_activation: float = 0.0,
+    record_interval: float = DEFAULT_RECORD_INTERVAL,
+    record_muscles: bool = True,
+    w: float | None = None,
+    velocity: str = "analytic",
+    activation: str = "exact",
+    energy_model: str | None = "umberger2010",
+    clamp_energy: bool = True,
+    joint_damping: float = 0.0,
+    joint_limits: JointLimits | None = None,
+    integrator: str = "extrapolated",
+) -> Trajectory:
+    """Simulate ``robot`` swimming for ``duration`` s with steps of ``dt`` s.
+
+    ``mode``: ``"muscle"`` (stimulation -> muscles -> torques; default stimulation the
+    reconstructed EMG at 1 Hz), ``"passive"`` (muscles present but never stimulated),
+    ``"prescribed"`` (actuated joints follow ``wave`` exactly; only the head's free motion
+    and the passive tail are solved; torques are the ones that motion takes) or ``"pd"``
+    (a PD position controller with gains ``pd_gains`` = (N*m/rad, N*m*s/rad) tracks ``wave``,
+    as the robot's motors do). ``params`` holds P sets of muscle parameters (default: the
+    thesis' robot test values); every set is simulated in one compiled call. Initial joint
+    angles/velocities: (n_joints_all,) or (P, n_joints_all), rad and rad/s; the body starts
+    with its snout at the origin heading along +x, its head moving at
+    ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s; default at rest).
+    ``w`` defaults to the robot's rescaled w (thesis eq. 3.4). ``velocity``: ``"analytic"``
+    or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``; ``energy_model``: a name of
+    `salamuscle.energy.MODELS` or None. ``joint_limits``: the mechanical stops
+    (`JointLimits`, default +-90 degrees). ``integrator``: ``"extrapolated"`` (second order,
+    the default) or ``"euler"`` (first order, one articulated-body solve per step).
+    """
+    if mode not in MODES:
+        raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
+    water = Water() if water is None else water
+    duration = float(validation.positive("duration", duration, " s"))
+    dt = float(validation.positive("dt", dt, " s"))
+    if dt > duration:
+        raise InputError(f"dt ({dt:g} s) must not exceed the duration ({duration:g} s).")
+    n_steps = round(duration / dt)
+    record_every = max(
+        1, round(float(validation.positive("record_interval", record_interval, " s")) / dt)
+    )
+    na = robot.n_joints
+    params = MuscleParameters.uniform(na) if params is None else params
+    if params.n_joints != na:
+        raise InputError(
+            f"the muscle parameters are for {params.n_joints} joints, "
+            f"but robot {robot.name!r} has {na}."
+        )
+    n_sets = params.n_sets
+    link_table = pack_links(robot, water)
+    joint_table = pack_joints(
+        robot,
+        float(validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")),
+        joint_limits,
+    )
+    nj = joint_table.shape[0]
+    w = rescaled_w() if w is None else float(validation.positive("w", w))
+    if velocity not in ("analytic", "finite-difference"):
+        raise InputError(f"velocity must be 'analytic' or 'finite-difference', got {velocity!r}.")
+    if integrator not in INTEGRATORS:
+        raise InputError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}.")
+    if velocity == "finite-difference" and integrator != "euler":
+        raise InputError("the finite-difference muscle velocity needs integrator='euler'.")
+    if activation not in ("exact", "euler"):
+        raise InputError(f"activation must be 'exact' or 'euler', got {activation!r}.")
+    if energy_model is not None and energy_model not in MODELS:
+        raise InputError(
+            f"energy model must be one of {', '.join(MODELS)} or None, got {energy_model!r}."
+        )
+
+    stim_kind, onsets, duty, amplitude, frequency, table = _pack_stimulation(
+        mode, stimulation, robot, n_steps, dt
+    )
+    if mode in ("prescribed", "pd"):
+        if wave is None:
+            raise InputError(f"mode {mode!r} needs a joint wave (wave=JointWave(...)).")
+        wave_arr = np.stack(
+            [
+                _per_set("wave amplitude", wave.amplitude, n_sets, na, " rad"),
+                _per_set("wave phase", wave.phase, n_sets, na, " rad"),
+            ],
+            axis=2,
+        )
+        wave_frequency = wave.frequency
+    else:
+        wave_arr, wave_frequency = np.zeros((n_sets, na, 2)), 1.0
+    kp, kd = (
+        float(validation.at_least(name, g, 0.0))
+        for name, g in zip(("PD stiffness", "PD damping"), pd_gains, strict=True)
+    )
+    gains = np.tile([kp, kd], (na, 1))
+
+    q0 = np.zeros((n_sets, 3 + nj))
+    v0 = np.zeros((n_sets, 3 + nj))
+    if initial_angles is not None:
+        q0[:, 3:] = _per_set("initial joint angles", initial_angles, n_sets, nj, " rad")
+        if np.any(np.abs(q0[:, 3:]) >= math.pi / 2):
+            raise InputError("initial joint angles must lie within (-pi/2, pi/2) rad.")
+    if initial_head_velocity is not None:
+        v0[:, :3] = _per_set(
+            "initial head velocity", initial_head_velocity, n_sets, 3, " (m/s, m/s, rad/s)"
+        )
+    if initial_velocities is not None:
+        v0[:, 3:] = _per_set("initial joint velocities", initial_velocities, n_sets, nj, " rad/s")
+    a0 = np.full(
+        (n_sets, na, 2),
+        float(validation.in_closed("initial activation", initial_activation, 0.0, 1.0)),
+    )
+
+    recorded_steps = np.arange(0, n_steps + 1, record_every)
+    if recorded_steps[-1] != n_steps:
+        recorded_steps = np.append(recorded_steps, n_steps)
+    n_rec = recorded_steps.size
+    n_links = link_table.shape[0]
+    tm = n_rec if record_muscles else 0
+    out = {
+        "time": recorded_steps * dt,
+        "base": np.zeros((n_sets, n_rec, 3)),
+        "base_vel": np.zeros((n_sets, n_rec, 3)),
+        "theta": np.zeros((n_sets, n_rec, nj)),
+        "thetad": np.zeros((n_sets, n_rec, nj)),
+        "points": np.zeros((n_sets, n_rec, n_links + 1, 2)),
+        "act": np.zeros((n_sets, tm, na, 2)),
+        "len": np.zeros((n_sets, tm, na, 2)),
+        "vel": np.zeros((n_sets, tm, na, 2)),
+        "force": np.zeros((n_sets, tm, na, 2)),
+        "torque": np.zeros((n_sets, n_rec, nj)),
+        "erate": np.zeros((n_sets, tm, na, 2)),
+        "energy": np.zeros((n_sets, na, 2)),
+        "ok": np.zeros(n_sets, dtype=np.bool_),
+    }
+    muscles = np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2))
+    iset = np.zeros(9, dtype=np.int64)
+    iset[batch.I_MODE] = MODES[mode]
+    iset[batch.I_STIM] = stim_kind
+    iset[batch.I_INTEGRATOR] = INTEGRATORS[integrator]
+    iset[batch.I_EULER_ACTIVATION] = activation == "euler"
+    iset[batch.I_VELOCITY_FD] = velocity == "finite-difference"
+    iset[batch.I_ENERGY_MODEL] = -1 if energy_model is None else MODELS[energy_model]
+    iset[batch.I_CLAMP] = bool(clamp_energy)
+    iset[batch.I_N_STEPS] = n_steps
+    iset[batch.I_RECORD_EVERY] = record_every
+    fset = np.zeros(7)
+    fset[batch.F_DT] = dt
+    fset[batch.F_W] = w
+    fset[batch.F_V_REL] = V_MAX_PER_L_OPT
+    fset[batch.F_AMPLITUDE] = amplitude
+    fset[batch.F_FREQUENCY] = frequency
+    fset[batch.F_WAVE_FREQUENCY] = wave_frequency
+    fset[batch.F_SLOW_FRACTION] = SLOW_FIBRE_FRACTION
+    engine.rollout(
+        link_table,
+        joint_table,
+        _GAUSS_S,
+        _GAUSS_W,
+        muscles,
+        params.time_lag,
+        wave_arr,
+        onsets,
+        duty,
+        table,
+        gains,
+        q0,
+        v0,
+        a0,
+        iset,
+        fset,
+        out["base"],
+        out["base_vel"],
+        out["theta"],
+        out["thetad"],
+        out["points"],
+        out["act"],
+        out["len"],
+        out["vel"],
+        out["force"],
+        out["torque"],
+        out["erate"],
+        out["energy"],
+        out["ok"],
+    )
+    return Trajectory(
+        time=out["time"],
+        head_pose=out["base"],
+        head_velocity=out["base_vel"],
+        joint_angles=out["theta"],
+        joint_velocities=out["thetad"],
+        points=out["points"],
+        activation=out["act"],
+        muscle_length=out["len"],
+        muscle_velocity=out["vel"],
+        muscle_force=out["force"],
+        joint_torque=out["torque"],
+        energy_rate=out["erate"],
+        energy=out["energy"],
+        ok=out["ok"],
+        n_actuated=na,
+        dt=dt,
+    )
+
+
+def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
+    """(kind, onsets, duty, amplitude, frequency, table) for the engine."""
+    na = robot.n_joints
+    empty = np.zeros((1, na, 2))
+    if mode == "passive":
+        return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty
+    if mode != "muscle":
+        return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty
+    if stimulation is None:
+        stimulation = ReconstructedEMG.for_robot(robot)
+    if isinstance(stimulation, ReconstructedEMG):
+        if stimulation.n_joints != na:
+            raise InputError(f"the EMG has {stimulation.n_joints} joints, the robot {na}.")
+        onsets = np.ascontiguousarray(stimulation.onset_cycles)
+        return (
+            engine.STIM_BURSTS,
+            onsets,
+            np.ascontiguousarray(stimulation.duty_cycles),
+            float(stimulation.amplitude),
+            float(stimulation.frequency),
+            empty,
+        )
+    time = np.arange(n_steps + 1) * dt
+    if isinstance(stimulation, RecordedEMG):
+        u = stimulation.at(stimulation.time[0] + time, periodic=True)
+    elif isinstance(stimulation, Stimulation):
+        flat = stimulation.u.reshape(stimulation.time.size, -1)
+        u = np.stack(
+            [np.interp(time, stimulation.time, flat[:, c]) for c in range(flat.shape[1])], 1
+        ).reshape(time.size, *stimulation.u.shape[1:])
+    else:
+        raise InputError(
+            f"stimulation must be a ReconstructedEMG, RecordedEMG or Stimulation, "
+            f"got {type(stimulation).__name__}."
+        )
+    if u.shape[1] != na:
+        raise InputError(f"the stimulation has {u.shape[1]} joints, the robot {na}.")
+    validation.in_closed("stimulation", u, 0.0, 1.0)
+    return (
+        engine.STIM_TABLE,
+        np.zeros((na, 2)),
+        np.full(na, 0.5),
+        0.0,
+        1.0,
+        np.ascontiguousarray(u),
+    )
