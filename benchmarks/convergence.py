@@ -56,26 +56,44 @@ def main() -> None:
     params = full_box(args.sets, robot.n_joints, np.random.default_rng(args.seed))
     simulate(robot, params, duration=0.05, dt=1e-3)  # compile outside the timings
     results = {}
-    reference_run = simulate(robot, params, duration=10.0, dt=REFERENCE_MS * 1e-3,
-                             record_muscles=False, energy_model=None, integrator="extrapolated")
+    reference_run = simulate(
+        robot,
+        params,
+        duration=10.0,
+        dt=REFERENCE_MS * 1e-3,
+        record_muscles=False,
+        energy_model=None,
+        integrator="extrapolated",
+    )
     ref_speed, ref_amp, ref_fit = metrics(reference_run, robot)
     ref_ok = reference_run.ok
     for step_ms in STEPS_MS:
         start = time.perf_counter()
-        traj = simulate(robot, params, duration=10.0, dt=step_ms * 1e-3, record_muscles=False,
-                        energy_model=None, integrator=args.integrator)
+        traj = simulate(
+            robot,
+            params,
+            duration=10.0,
+            dt=step_ms * 1e-3,
+            record_muscles=False,
+            energy_model=None,
+            integrator=args.integrator,
+        )
         wall = time.perf_counter() - start
         results[step_ms] = (metrics(traj, robot), wall, traj.ok)
-    print("| step (ms) | speed error | amplitude error | fitness rank correlation | "
-          "finite sets | wall s per set-second |")
+    print(
+        "| step (ms) | speed error | amplitude error | fitness rank correlation | "
+        "finite sets | wall s per set-second |"
+    )
     print("|---|---|---|---|---|---|")
     for step_ms, ((speed, amp, fit), wall, ok) in results.items():
         good = ok & ref_ok
         speed_err = np.median(np.abs(speed[good] - ref_speed[good]) / ref_speed[good])
         amp_err = np.median(np.max(np.abs(amp[good] - ref_amp[good]) / ref_amp[good], axis=1))
         rho = spearmanr(fit[good], ref_fit[good]).statistic
-        print(f"| {step_ms:g} | {speed_err:.2%} | {amp_err:.2%} | {rho:.4f} | "
-              f"{ok.sum()}/{ok.size} | {wall / (args.sets * 10):.2e} |")
+        print(
+            f"| {step_ms:g} | {speed_err:.2%} | {amp_err:.2%} | {rho:.4f} | "
+            f"{ok.sum()}/{ok.size} | {wall / (args.sets * 10):.2e} |"
+        )
 
 
 if __name__ == "__main__":

@@ -7,8 +7,8 @@ MuJoCo (same process, same machine): the same chain (19 bodies, the same masses 
 inertias, the tail springs), MuJoCo's native muscle actuators (two per joint on
 fixed-length tendons, driven by the same stimulation), its ellipsoid fluid model, the
 implicitfast integrator, `mujoco.rollout` with 2 threads over 200 copies. MuJoCo's step is
-the largest of 0.5, 1 and 2 ms that stays finite for every copy (a larger step is not
-offered to it than to salamuscle).
+the largest of `MUJOCO_STEPS` for which a copy runs the whole duration without an
+instability warning (none larger than salamuscle's is offered).
 
 The last line is exactly:
 sim_seconds_per_wall_second=X mujoco_sim_seconds_per_wall_second=Y ratio=Z
@@ -24,7 +24,11 @@ import numpy as np
 from salamuscle import morphology
 from salamuscle.emg import ReconstructedEMG
 from salamuscle.simulate import DEFAULT_DT, MuscleParameters, pack_joints, pack_links, simulate
-from salamuscle.water import VACUUM, Water
+from salamuscle.water import VACUUM
+
+# MuJoCo's candidate steps, largest first: the tail springs on plates of a few grams are
+# explicit in MuJoCo, so it needs a small one.
+MUJOCO_STEPS = (2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
 
 
 def salamuscle_rate(n_sets: int, duration: float) -> float:
@@ -47,16 +51,25 @@ def mujoco_xml(robot, timestep: float) -> str:
         length, mass, inertia = links[i, 0], links[i, 2], links[i, 4]
         width = robot.modules[i].width if i < len(robot.modules) else 0.001
         height = robot.modules[i].height if i < len(robot.modules) else 0.059
-        geom = (f'<geom type="box" size="{length / 2} {width / 2} {height / 2}" '
-                f'pos="{-length / 2} 0 0" mass="{mass}" fluidshape="ellipsoid"/>')
-        inertial = f'<inertial pos="{-length / 2} 0 0" mass="{mass}" diaginertia="{inertia} {inertia} {inertia}"/>'
+        geom = (
+            f'<geom type="box" size="{length / 2} {width / 2} {height / 2}" '
+            f'pos="{-length / 2} 0 0" mass="{mass}" fluidshape="ellipsoid"/>'
+        )
+        inertial = (
+            f'<inertial pos="{-length / 2} 0 0" mass="{mass}" '
+            f'diaginertia="{inertia} {inertia} {inertia}"/>'
+        )
         if i == 0:
-            joint = ('<joint name="x" type="slide" axis="1 0 0"/><joint name="y" type="slide" '
-                     'axis="0 1 0"/><joint name="yaw" type="hinge" axis="0 0 1"/>')
+            joint = (
+                '<joint name="x" type="slide" axis="1 0 0"/><joint name="y" type="slide" '
+                'axis="0 1 0"/><joint name="yaw" type="hinge" axis="0 0 1"/>'
+            )
             pos = "0 0 0"
         else:
-            joint = (f'<joint name="j{i}" type="hinge" axis="0 0 -1" '
-                     f'stiffness="{joints[i - 1, 0]}" range="-1.5708 1.5708" limited="true"/>')
+            joint = (
+                f'<joint name="j{i}" type="hinge" axis="0 0 -1" '
+                f'stiffness="{joints[i - 1, 0]}" range="-1.5708 1.5708" limited="true"/>'
+            )
             pos = f"{-links[i - 1, 0]} 0 0"
         body = f'<body pos="{pos}">{joint}{inertial}{geom}{body}</body>'
     tendons = ""
@@ -64,35 +77,49 @@ def mujoco_xml(robot, timestep: float) -> str:
     for j in range(1, robot.n_joints + 1):
         for side, coef in (("left", -0.0475), ("right", 0.0475)):
             tendons += f'<fixed name="{side}{j}"><joint joint="j{j}" coef="{coef}"/></fixed>'
-            actuators += (f'<muscle name="{side}{j}" tendon="{side}{j}" force="30" '
-                          'lengthrange="-0.07 0.07" range="0.5 1.6" timeconst="0.01 0.05"/>')
-    return (f'<mujoco><option timestep="{timestep}" gravity="0 0 0" density="1000" '
-            f'viscosity="0.0009" integrator="implicitfast"><flag contact="disable"/></option>'
-            f'<worldbody>{body}</worldbody><tendon>{tendons}</tendon>'
-            f'<actuator>{actuators}</actuator></mujoco>')
+            actuators += (
+                f'<muscle name="{side}{j}" tendon="{side}{j}" force="30" '
+                'lengthrange="-0.07 0.07" range="0.5 1.6" timeconst="0.01 0.05"/>'
+            )
+    return (
+        f'<mujoco><option timestep="{timestep}" gravity="0 0 0" density="1000" '
+        f'viscosity="0.0009" integrator="implicitfast"><flag contact="disable"/></option>'
+        f"<worldbody>{body}</worldbody><tendon>{tendons}</tendon>"
+        f"<actuator>{actuators}</actuator></mujoco>"
+    )
+
+
+def _stable(mujoco, model, duration: float, ctrl: np.ndarray) -> bool:
+    """One copy run for the whole duration raised no instability warning."""
+    data = mujoco.MjData(model)
+    for k in range(ctrl.shape[0]):
+        data.ctrl[:] = ctrl[k]
+        mujoco.mj_step(model, data)
+    return data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
 
 
 def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
     import mujoco
     from mujoco import rollout
 
+    mujoco.set_mju_user_warning(lambda message: None)  # instability is checked below
     robot = morphology.preset("salamander")
     pattern = ReconstructedEMG.for_robot(robot)
-    for timestep in (2e-3, 1e-3, 5e-4):
+    for timestep in MUJOCO_STEPS:
         model = mujoco.MjModel.from_xml_string(mujoco_xml(robot, timestep))
         n_steps = round(duration / timestep)
-        u = pattern.at(np.arange(n_steps) * timestep)  # (steps, joints, side)
-        ctrl = np.ascontiguousarray(np.broadcast_to(u.reshape(n_steps, -1),
-                                                    (n_sets, n_steps, u.shape[1] * 2)))
+        u = pattern.at(np.arange(n_steps) * timestep).reshape(n_steps, -1)
+        if not _stable(mujoco, model, duration, u):
+            continue
+        ctrl = np.ascontiguousarray(np.broadcast_to(u, (n_sets, *u.shape)))
         data = [mujoco.MjData(model) for _ in range(2)]
-        state0 = np.zeros((n_sets, mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)))
-        state0[:, 0] = 0.0
+        size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
+        state0 = np.zeros((n_sets, size))
         with rollout.Rollout(nthread=2) as runner:
             start = time.perf_counter()
-            states, _ = runner.rollout([model] * n_sets, data, state0, ctrl)
+            runner.rollout([model] * n_sets, data, state0, ctrl)
             wall = time.perf_counter() - start
-        if np.all(np.isfinite(states)):
-            return n_sets * duration / wall, timestep
+        return n_sets * duration / wall, timestep
     return float("nan"), float("nan")
 
 
@@ -101,13 +128,16 @@ def main() -> None:
     parser.add_argument("--sets", type=int, default=200)
     parser.add_argument("--duration", type=float, default=10.0)
     args = parser.parse_args()
-    _ = Water()
     x = salamuscle_rate(args.sets, args.duration)
     y, mj_step = mujoco_rate(args.sets, args.duration)
-    print(f"salamuscle: step {DEFAULT_DT * 1e3:g} ms; MuJoCo: step {mj_step * 1e3:g} ms, "
-          "implicitfast, 2 threads")
-    print(f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.0f} "
-          f"ratio={x / y:.1f}")
+    print(
+        f"salamuscle: step {DEFAULT_DT * 1e3:g} ms; MuJoCo: step {mj_step * 1e3:g} ms, "
+        "implicitfast, 2 threads"
+    )
+    print(
+        f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.0f} "
+        f"ratio={x / y:.1f}"
+    )
 
 
 if __name__ == "__main__":

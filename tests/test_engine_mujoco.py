@@ -47,10 +47,19 @@ def test_one_second_from_a_bent_moving_state_matches_mujoco():
     theta0 = rng.uniform(-0.5, 0.5, robot.n_joints)
     thetad0 = rng.normal(0, 1.0, robot.n_joints)
     head0 = np.array([0.05, -0.02, 0.3])
-    traj = simulate(robot, MuscleParameters.uniform(robot.n_joints, f_max=0.0), duration=1.0,
-                    dt=1e-4, water=VACUUM, initial_angles=theta0, initial_velocities=thetad0,
-                    initial_head_velocity=head0, joint_limits=JointLimits(angle=3.1),
-                    energy_model=None, record_interval=1.0)
+    traj = simulate(
+        robot,
+        MuscleParameters.uniform(robot.n_joints, f_max=0.0),
+        duration=1.0,
+        dt=1e-4,
+        water=VACUUM,
+        initial_angles=theta0,
+        initial_velocities=thetad0,
+        initial_head_velocity=head0,
+        joint_limits=JointLimits(angle=3.1),
+        energy_model=None,
+        record_interval=1.0,
+    )
     model = mujoco.MjModel.from_xml_string(chain_xml(links, timestep=1e-4))
     data = mujoco.MjData(model)
     data.qpos[3:] = theta0

@@ -62,3 +62,63 @@ def test_inconsistent_robots_are_refused():
         morphology.Tail((plate,) * 10, (1.0,) * 9)
     with pytest.raises(InputError, match="unknown robot preset"):
         morphology.preset("newt")
+
+
+ROBOT_TOML = """
+name = "eel"
+[[modules]]
+kind = "head"
+length = 0.1
+width = 0.04
+height = 0.05
+mass = 0.2
+[[modules]]
+kind = "body"
+length = 0.1
+width = 0.04
+height = 0.05
+mass = 0.2
+[tail]
+segments = 2
+length = 0.1
+height = 0.05
+thickness = 0.002
+density = 1000
+stiffness = [3.0, 1.0]
+"""
+
+
+def test_robot_from_toml(tmp_path):
+    path = tmp_path / "eel.toml"
+    path.write_text(ROBOT_TOML)
+    robot = morphology.robot_from_toml(path)
+    assert robot.name == "eel" and robot.n_joints == 1
+    assert robot.length == pytest.approx(0.3)
+    assert robot.tail.stiffness == (3.0, 1.0)
+    assert robot.tail.segments[0].mass == pytest.approx(0.05 * 0.05 * 0.002 * 1000)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (("length = 0.1\nwidth = 0.04", "length = 0.0\nwidth = 0.04"), "length must be > 0"),
+        (("mass = 0.2\n[[modules]]", "mass = -0.2\n[[modules]]"), "mass must be > 0"),
+        (("[3.0, 1.0]", "[3.0]"), "one spring per sub-segment"),
+        (('name = "eel"', 'name = "eel"\ncolour = "red"'), "unknown key 'colour'"),
+        (('kind = "body"', 'kind = "body"\nlegs = 2'), "unknown key 'legs'"),
+        (("density = 1000", ""), "missing key 'density'"),
+        (("mass = 0.2\n[[modules]]", 'mass = "heavy"\n[[modules]]'), "mass must be a number"),
+    ],
+)
+def test_inconsistent_toml_robots_are_refused(tmp_path, edit, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(ROBOT_TOML.replace(*edit, 1))
+    with pytest.raises(InputError, match=message):
+        morphology.robot_from_toml(path)
+
+
+def test_unreadable_toml(tmp_path):
+    path = tmp_path / "broken.toml"
+    path.write_text("name = ")
+    with pytest.raises(InputError, match="not valid TOML"):
+        morphology.robot_from_toml(path)

@@ -248,7 +248,8 @@ def simulate(
     thesis' robot test values); every set is simulated in one compiled call. Initial joint
     angles/velocities: (n_joints_all,) or (P, n_joints_all), rad and rad/s; the body starts
     with its snout at the origin heading along +x, its head moving at
-    ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s; default at rest).
+    ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s); by default the head
+    moves so that the whole body has no momentum, as one set moving in still water.
     ``w`` defaults to the robot's rescaled w (thesis eq. 3.4). ``velocity``: ``"analytic"``
     or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``; ``energy_model``: a name of
     `salamuscle.energy.MODELS` or None. ``joint_limits``: the mechanical stops
@@ -323,12 +324,19 @@ def simulate(
         q0[:, 3:] = _per_set("initial joint angles", initial_angles, n_sets, nj, " rad")
         if np.any(np.abs(q0[:, 3:]) >= math.pi / 2):
             raise InputError("initial joint angles must lie within (-pi/2, pi/2) rad.")
+    if initial_velocities is not None:
+        v0[:, 3:] = _per_set("initial joint velocities", initial_velocities, n_sets, nj, " rad/s")
+    if mode == "prescribed":
+        two_pi_f = 2 * math.pi * wave_frequency
+        q0[:, 3 : 3 + na] = wave_arr[:, :, 0] * np.sin(-wave_arr[:, :, 1])
+        v0[:, 3 : 3 + na] = wave_arr[:, :, 0] * two_pi_f * np.cos(-wave_arr[:, :, 1])
     if initial_head_velocity is not None:
         v0[:, :3] = _per_set(
             "initial head velocity", initial_head_velocity, n_sets, 3, " (m/s, m/s, rad/s)"
         )
-    if initial_velocities is not None:
-        v0[:, 3:] = _per_set("initial joint velocities", initial_velocities, n_sets, nj, " rad/s")
+    else:
+        for p in range(n_sets):
+            v0[p, :3] = _still_water_head_velocity(link_table, q0[p], v0[p, 3:])
     a0 = np.full(
         (n_sets, na, 2),
         float(validation.in_closed("initial activation", initial_activation, 0.0, 1.0)),
@@ -424,6 +432,21 @@ def simulate(
         n_actuated=na,
         dt=dt,
     )
+
+
+def _still_water_head_velocity(links: np.ndarray, q: np.ndarray, thetad: np.ndarray):
+    """The head velocity (x', y', phi0') that gives the whole body, water's added mass
+    included, zero linear and angular momentum: a body set moving in still water."""
+
+    def momentum(qd):
+        _, linear, angular = engine.energy_momentum(links, q, qd)
+        return np.array([linear[0], linear[1], angular])
+
+    joints_only = np.concatenate([np.zeros(3), thetad])
+    columns = np.stack(
+        [momentum(np.concatenate([np.eye(3)[k], np.zeros_like(thetad)])) for k in range(3)], axis=1
+    )
+    return np.linalg.solve(columns, -momentum(joints_only))
 
 
 def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):

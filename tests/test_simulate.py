@@ -1,0 +1,134 @@
+"""The public entry simulate(): what it records, its consistency with the muscle and joint
+equations, robustness over the thesis' parameter box, memory, and bad input."""
+
+import numpy as np
+import pytest
+
+from salamuscle import InputError, joint, morphology, muscle
+from salamuscle.emg import ReconstructedEMG, RecordedEMG
+from salamuscle.simulate import MuscleParameters, simulate
+
+ROBOT = morphology.preset("salamander")
+
+
+def full_box(n_sets, rng):
+    shape = (n_sets, 8)
+    return MuscleParameters(
+        f_max=rng.uniform(0.0, 200.0, shape),
+        l_opt=rng.uniform(0.095 * 0.724, 0.095 * 1.615, shape),
+        r=rng.uniform(0.001, 0.0633 * 1.105 * 2, shape),
+        time_lag=rng.uniform(0.0, 1.0, n_sets),
+    )
+
+
+def test_hundreds_of_random_full_box_sets_stay_finite_for_10_s():
+    traj = simulate(
+        ROBOT,
+        full_box(300, np.random.default_rng(11)),
+        duration=10.0,
+        record_muscles=False,
+        energy_model=None,
+    )
+    assert traj.ok.all()
+    assert np.isfinite(traj.joint_angles).all() and np.isfinite(traj.head_pose).all()
+    assert np.abs(traj.joint_angles).max() < np.pi / 2 + 0.2  # the stops hold
+
+
+def test_recorded_muscle_quantities_follow_the_equations():
+    params = MuscleParameters.uniform(8, f_max=40.0, l_opt=0.09, r=0.08, n_sets=2, time_lag=0.0)
+    traj = simulate(ROBOT, params, duration=3.0, energy_model="umberger2010")
+    w = joint.rescaled_w()
+    theta = traj.actuated_angles[0]
+    l_left, l_right = joint.muscle_lengths(theta, 0.095, 0.08)
+    np.testing.assert_allclose(traj.muscle_length[0, :, :, 0], l_left, atol=1e-12)
+    np.testing.assert_allclose(traj.muscle_length[0, :, :, 1], l_right, atol=1e-12)
+    v_left, _ = joint.muscle_velocities(theta, traj.joint_velocities[0, :, :8], 0.08)
+    np.testing.assert_allclose(traj.muscle_velocity[0, :, :, 0], v_left, atol=1e-12)
+    force = muscle.muscle_force(
+        traj.activation[0], traj.muscle_length[0], traj.muscle_velocity[0], 40.0, 0.09, w
+    )
+    np.testing.assert_allclose(traj.muscle_force[0], force, rtol=1e-9, atol=1e-9)
+    torque = joint.joint_torque(force[..., 0], force[..., 1], 0.08)
+    np.testing.assert_allclose(traj.joint_torque[0, :, :8], torque, rtol=1e-9, atol=1e-9)
+    # Tail joints carry their springs: tau = -k theta.
+    k = np.array(ROBOT.tail.stiffness)
+    np.testing.assert_allclose(
+        traj.joint_torque[0, :, 8:], -k * traj.joint_angles[0, :, 8:], atol=1e-9
+    )
+    assert (traj.energy_rate >= 0).all() and (traj.energy > 0).all()
+    # Identical sets give identical trajectories: particles do not leak into each other.
+    np.testing.assert_array_equal(traj.joint_angles[0], traj.joint_angles[1])
+
+
+def test_activation_follows_the_reconstructed_emg():
+    pattern = ReconstructedEMG.for_robot(ROBOT)
+    traj = simulate(ROBOT, duration=2.0, dt=1e-3, record_interval=1e-3, energy_model=None)
+    u = pattern.at(traj.time)
+    a = traj.activation[0]
+    # a rises where u > a and decays where u = 0 (Zajac, T_act = 10 ms).
+    rising = u > a + 0.05
+    assert np.all(np.diff(a, axis=0)[rising[:-1]] > 0)
+    assert a.max() < 0.8 / 0.84 + 1e-9
+
+
+def test_recorded_emg_drives_the_same_motion_as_the_pattern(tmp_path):
+    pattern = ReconstructedEMG.for_robot(ROBOT)
+    time = np.arange(0, 2.0005, 0.0005)
+    u = pattern.at(time)
+    header = "time," + ",".join(f"{s}_{j}" for j in range(1, 9) for s in ("left", "right"))
+    table = np.column_stack([time, u.reshape(time.size, -1)])
+    path = tmp_path / "emg.csv"
+    np.savetxt(path, table, delimiter=",", header=header, comments="")
+    recorded = simulate(
+        ROBOT, stimulation=RecordedEMG.from_csv(path), duration=2.0, dt=5e-4, energy_model=None
+    )
+    bursts = simulate(ROBOT, stimulation=pattern, duration=2.0, dt=5e-4, energy_model=None)
+    np.testing.assert_allclose(recorded.joint_angles, bursts.joint_angles, atol=2e-3)
+
+
+def test_two_hundred_sets_for_ten_seconds_fit_in_2_gib():
+    traj = simulate(ROBOT, full_box(200, np.random.default_rng(2)), duration=10.0)
+    total = sum(v.nbytes for v in vars(traj).values() if isinstance(v, np.ndarray))
+    assert total < 2 * 2**30
+    assert traj.time.size == 1001  # every 10 ms by default
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"duration": -1.0}, "duration must be > 0"),
+        ({"dt": 0.0}, "dt must be > 0"),
+        ({"mode": "swim"}, "mode must be one of"),
+        ({"mode": "pd"}, "needs a joint wave"),
+        ({"params": MuscleParameters.uniform(5)}, "for 5 joints"),
+        ({"energy_model": "margaria"}, "energy model"),
+        ({"initial_angles": np.full(18, 2.0)}, "initial joint angles"),
+        ({"integrator": "rk4"}, "integrator"),
+        ({"velocity": "finite-difference"}, "integrator='euler'"),
+    ],
+)
+def test_bad_input_is_refused(kwargs, message):
+    with pytest.raises(InputError, match=message):
+        simulate(ROBOT, **{"duration": 0.1, **kwargs})
+
+
+def test_bad_muscle_parameters():
+    with pytest.raises(InputError, match="f_max"):
+        MuscleParameters.uniform(8, f_max=-1.0)
+    with pytest.raises(InputError, match="l_opt"):
+        MuscleParameters(np.ones((1, 8)), np.zeros((1, 8)), np.ones((1, 8)), np.zeros(1))
+    with pytest.raises(InputError, match="one shape"):
+        MuscleParameters(np.ones((1, 8)), np.ones((1, 7)), np.ones((1, 8)), np.zeros(1))
+
+
+def test_thesis_finite_difference_velocity_and_euler_activation_run():
+    traj = simulate(
+        ROBOT,
+        duration=2.0,
+        dt=5e-4,
+        integrator="euler",
+        velocity="finite-difference",
+        activation="euler",
+        energy_model=None,
+    )
+    assert traj.ok.all()
