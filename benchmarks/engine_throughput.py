@@ -7,13 +7,20 @@ MuJoCo (same process, same machine): the same chain (19 bodies, the same masses 
 inertias, the tail springs), MuJoCo's native muscle actuators (two per joint on
 fixed-length tendons, driven by the same stimulation), its ellipsoid fluid model, the
 implicitfast integrator, `mujoco.rollout` with 2 threads over 200 copies. MuJoCo's step is
-the largest of `MUJOCO_STEPS` for which a copy runs the whole duration without an
-instability warning (none larger than salamuscle's is offered).
+the largest of `MUJOCO_STEPS` for which a copy runs the whole duration without diverging
+(none larger than salamuscle's is offered). At that step (0.1-0.2 ms)
+its joint amplitudes agree with its own 25 us run to 0.3 %; at 2 and 0.5 ms its state
+turns infinite within the first second.
 
 The last line is exactly:
 sim_seconds_per_wall_second=X mujoco_sim_seconds_per_wall_second=Y ratio=Z
 
-    python benchmarks/engine_throughput.py [--sets 200] [--duration 10]
+    python benchmarks/engine_throughput.py [--sets 200] [--duration 10] [--dt 0.002]
+        [--integrator extrapolated|euler] [--mujoco-sets 8] [--mujoco-duration 1]
+
+MuJoCo needs about 0.1 ms steps here and about 0.1 ms of CPU per step, so it is timed on
+8 copies for 1 s by default (a rate per copy, which does not depend on the batch size;
+the full 200 x 10 s would take about 15 minutes).
 """
 
 import argparse
@@ -29,14 +36,23 @@ from salamuscle.water import VACUUM
 # MuJoCo's candidate steps, largest first: the tail springs on plates of a few grams are
 # explicit in MuJoCo, so it needs a small one.
 MUJOCO_STEPS = (2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
+CHUNK_STEPS = 1000
 
 
-def salamuscle_rate(n_sets: int, duration: float) -> float:
+def salamuscle_rate(n_sets: int, duration: float, dt: float, integrator: str) -> float:
     robot = morphology.preset("salamander")
     params = MuscleParameters.uniform(robot.n_joints, n_sets=n_sets)
     simulate(robot, MuscleParameters.uniform(robot.n_joints, n_sets=2), duration=0.1)  # compile
     start = time.perf_counter()
-    traj = simulate(robot, params, duration=duration, record_muscles=False, energy_model=None)
+    traj = simulate(
+        robot,
+        params,
+        duration=duration,
+        dt=dt,
+        integrator=integrator,
+        record_muscles=False,
+        energy_model=None,
+    )
     wall = time.perf_counter() - start
     assert traj.ok.all()
     return n_sets * duration / wall
@@ -90,12 +106,16 @@ def mujoco_xml(robot, timestep: float) -> str:
 
 
 def _stable(mujoco, model, duration: float, ctrl: np.ndarray) -> bool:
-    """One copy run for the whole duration raised no instability warning."""
+    """One copy ran the whole duration without being reset for divergence, finite and
+    unfolded."""
     data = mujoco.MjData(model)
     for k in range(ctrl.shape[0]):
         data.ctrl[:] = ctrl[k]
         mujoco.mj_step(model, data)
-    return data.warning[mujoco.mjtWarning.mjWARN_BADQACC].number == 0
+    # MuJoCo resets a diverging simulation (clearing its warnings), so check the clock too.
+    reached_end = abs(data.time - ctrl.shape[0] * model.opt.timestep) < 0.5 * model.opt.timestep
+    finite = np.all(np.isfinite(data.qpos)) and np.all(np.abs(data.qpos[3:]) < np.pi)
+    return bool(reached_end and finite)
 
 
 def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
@@ -111,14 +131,19 @@ def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
         u = pattern.at(np.arange(n_steps) * timestep).reshape(n_steps, -1)
         if not _stable(mujoco, model, duration, u):
             continue
-        ctrl = np.ascontiguousarray(np.broadcast_to(u, (n_sets, *u.shape)))
         data = [mujoco.MjData(model) for _ in range(2)]
         size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        state0 = np.zeros((n_sets, size))
+        state = np.zeros((n_sets, size))
+        wall = 0.0
         with rollout.Rollout(nthread=2) as runner:
-            start = time.perf_counter()
-            runner.rollout([model] * n_sets, data, state0, ctrl)
-            wall = time.perf_counter() - start
+            # Chunks keep the per-copy control arrays small; each starts where the last ended.
+            for first in range(0, n_steps, CHUNK_STEPS):
+                chunk = u[first : first + CHUNK_STEPS]
+                ctrl = np.ascontiguousarray(np.broadcast_to(chunk, (n_sets, *chunk.shape)))
+                start = time.perf_counter()
+                states, _ = runner.rollout([model] * n_sets, data, state, ctrl)
+                wall += time.perf_counter() - start
+                state = np.ascontiguousarray(states[:, -1])
         return n_sets * duration / wall, timestep
     return float("nan"), float("nan")
 
@@ -127,16 +152,21 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", type=int, default=200)
     parser.add_argument("--duration", type=float, default=10.0)
+    parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="salamuscle's step (s)")
+    parser.add_argument("--integrator", default="extrapolated", choices=("extrapolated", "euler"))
+    parser.add_argument("--mujoco-sets", type=int, default=8)
+    parser.add_argument("--mujoco-duration", type=float, default=1.0)
     args = parser.parse_args()
-    x = salamuscle_rate(args.sets, args.duration)
-    y, mj_step = mujoco_rate(args.sets, args.duration)
+    x = salamuscle_rate(args.sets, args.duration, args.dt, args.integrator)
+    y, mj_step = mujoco_rate(args.mujoco_sets, args.mujoco_duration)
     print(
-        f"salamuscle: step {DEFAULT_DT * 1e3:g} ms; MuJoCo: step {mj_step * 1e3:g} ms, "
-        "implicitfast, 2 threads"
+        f"salamuscle: {args.integrator}, step {args.dt * 1e3:g} ms, {args.sets} sets x "
+        f"{args.duration:g} s; MuJoCo: step {mj_step * 1e3:g} ms, implicitfast, 2 threads, "
+        f"{args.mujoco_sets} copies x {args.mujoco_duration:g} s"
     )
     print(
-        f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.0f} "
-        f"ratio={x / y:.1f}"
+        f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.3g} "
+        f"ratio={x / y:.0f}"
     )
 
 

@@ -3,6 +3,7 @@
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 
@@ -45,6 +46,8 @@ def test_emg_csv_round_trips_as_recorded_emg(tmp_path):
         (["emg", "--time-lag", "2"], "time_lag"),
         (["emg", "--recorded", "missing.csv"], "cannot read"),
         (["muscle-curves", "--w", "-0.5"], "w must be > 0"),
+        (["muscle-curves", "--f-max", "-3"], "f_max must be >= 0 N"),
+        (["muscle-curves", "--l-opt", "0"], "l_opt must be > 0"),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence_and_writes_nothing(tmp_path, args, message):
@@ -63,3 +66,51 @@ def test_bad_recorded_file_from_cli(tmp_path):
     result = run("emg", "--robot", "fish", "--recorded", str(bad), "--out", str(tmp_path / "o"))
     assert result.returncode == 2
     assert "holds 'x', which is not a number" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (
+            "position_bl,duty_cycle\n0.1,0.3\n0.6,1.2\n",
+            "duty cycle must lie strictly between 0 and 1",
+        ),
+        ("position_bl,duty\n0.1,0.3\n", "no column 'duty_cycle'"),
+        ("position_bl,duty_cycle\n0.1,abc\n", "holds 'abc', which is not a number"),
+        ("position_bl,duty_cycle\n0.1,nan\n", "is 'nan'"),
+    ],
+)
+def test_bad_duty_cycle_table_from_cli(tmp_path, content, message):
+    table = tmp_path / "duty.csv"
+    table.write_text(content)
+    out = tmp_path / "out"
+    result = run("emg", "--duty-cycles", str(table), "--out", str(out))
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        ("time,left_1,right_1,left_2\n0,0,0,0\n0.1,0,0,0\n", "no column 'right_2'"),
+        ("time,left_1,right_1,left_2,right_2\n0,0,0,0,0\n0.1,0,nan,0,0\n", "is 'nan'"),
+    ],
+)
+def test_bad_recorded_emg_from_cli(tmp_path, content, message):
+    table = tmp_path / "rec.csv"
+    table.write_text(content)
+    result = run("emg", "--robot", "fish", "--recorded", str(table), "--out", str(tmp_path / "o"))
+    assert result.returncode == 2
+    assert message in result.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_user_duty_cycles_reach_the_plot(tmp_path):
+    table = tmp_path / "duty.csv"
+    table.write_text("position_bl,duty_cycle\n0.0,0.5\n1.0,0.5\n")
+    assert run("emg", "--duty-cycles", str(table), "--out", str(tmp_path)).returncode == 0
+    data = np.loadtxt(tmp_path / "emg.csv", delimiter=",", skiprows=1)
+    on = (data[:, 2] > 0).mean()  # right_1 bursts half of the time
+    assert on == pytest.approx(0.5, abs=0.01)

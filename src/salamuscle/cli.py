@@ -149,6 +149,10 @@ def emg_command(
     phase_lags: Annotated[
         Path | None, typer.Option(help="CSV of position_bl, lag_cycles (default: 1 cycle/BL).")
     ] = None,
+    duty_cycles: Annotated[
+        Path | None,
+        typer.Option(help="CSV of position_bl, duty_cycle (default: Delvolve's, thesis A.4)."),
+    ] = None,
     recorded: Annotated[
         Path | None,
         typer.Option(help="Plot this recorded EMG CSV instead (time, left_j, right_j)."),
@@ -169,8 +173,18 @@ def emg_command(
             if phase_lags
             else emg.default_phase_lag_profile()
         )
+        duty = (
+            emg.duty_cycle_profile_from_csv(duty_cycles)
+            if duty_cycles
+            else emg.duty_cycle_profile()
+        )
         pattern = emg.ReconstructedEMG.for_robot(
-            body, frequency=frequency, amplitude=amplitude, time_lag=time_lag, phase_lag=lag
+            body,
+            frequency=frequency,
+            amplitude=amplitude,
+            time_lag=time_lag,
+            phase_lag=lag,
+            duty_cycle=duty,
         )
         stimulation = pattern.sample(duration, dt)
         title = f"Reconstructed EMG, {body.name}, {frequency:g} Hz"
@@ -190,6 +204,10 @@ def muscle_curves(
     w: Annotated[
         float | None, typer.Option(help="Force-length width w (default: the robot's, eq. 3.4).")
     ] = None,
+    f_max: Annotated[
+        float, typer.Option(help="Maximal force F_max (N); 1 reads as F/F_max.")
+    ] = 1.0,
+    l_opt: Annotated[float, typer.Option(help="Optimal length l_opt (m).")] = 0.095,
     out: OutOption = Path("out"),
 ) -> None:
     """Write the muscle properties and the w rescaling as PNG (thesis figs 3.20, 3.27, 3.28)."""
@@ -198,5 +216,7 @@ def muscle_curves(
 
     if w is not None:
         validation.positive("w", w)
-    for path in muscle_curve_figures(out, w):
+    validation.at_least("f_max", f_max, 0.0, " N")
+    validation.positive("l_opt", l_opt, " m")
+    for path in muscle_curve_figures(out, w, f_max=f_max, l_opt=l_opt):
         console.print(f"wrote {path}")

@@ -124,6 +124,14 @@ def phase_lag_profile_from_csv(path: str | Path) -> BodyProfile:
     return BodyProfile(columns["position_bl"], columns["lag_cycles"], f"phase lag from {path}")
 
 
+def duty_cycle_profile_from_csv(path: str | Path) -> BodyProfile:
+    """A user table of the duty cycle along the body: columns ``position_bl``, ``duty_cycle``
+    (fractions of a cycle, each strictly between 0 and 1)."""
+    columns = _read_numeric_csv(path, ("position_bl", "duty_cycle"))
+    validation.in_open(f"{path}: duty cycle", columns["duty_cycle"], 0.0, 1.0)
+    return BodyProfile(columns["position_bl"], columns["duty_cycle"], f"duty cycle from {path}")
+
+
 @dataclass(frozen=True)
 class ReconstructedEMG:
     """Half-sine EMG bursts for muscles at ``joint_positions_bl``, built from profiles.

@@ -251,10 +251,11 @@ def simulate(
     ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s); by default the head
     moves so that the whole body has no momentum, as one set moving in still water.
     ``w`` defaults to the robot's rescaled w (thesis eq. 3.4). ``velocity``: ``"analytic"``
-    or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``; ``energy_model``: a name of
-    `salamuscle.energy.MODELS` or None. ``joint_limits``: the mechanical stops
-    (`JointLimits`, default +-90 degrees). ``integrator``: ``"extrapolated"`` (second order,
-    the default) or ``"euler"`` (first order, one articulated-body solve per step).
+    or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``;
+    ``energy_model``: a name of `salamuscle.energy.MODELS` or None. ``joint_limits``: the
+    mechanical stops (`JointLimits`, default +-90 degrees). ``integrator``:
+    ``"extrapolated"`` (second order, the default) or ``"euler"`` (first order, one
+    articulated-body solve per step).
     """
     if mode not in MODES:
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")

@@ -47,13 +47,95 @@ W_IA = 19
 WORK_ROWS = 25
 
 
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def sin_cos(x):
+    """sin x and cos x to 1e-16 for |x| <= pi (1e-11 at 2 pi), in arithmetic that vectorises.
+
+    numba calls libm for math.sin and math.cos, which keeps a loop over lanes scalar (the
+    PyPI llvmlite has no vector math library), so the joint angles, bounded by pi, use the
+    Taylor series of the half angle (terms to y^21 and y^20, |y| <= pi) and the
+    double-angle formulas.
+    """
+    y = 0.5 * x
+    y2 = y * y
+    sin_half = y * (
+        1.0
+        - y2
+        / 6.0
+        * (
+            1.0
+            - y2
+            / 20.0
+            * (
+                1.0
+                - y2
+                / 42.0
+                * (
+                    1.0
+                    - y2
+                    / 72.0
+                    * (
+                        1.0
+                        - y2
+                        / 110.0
+                        * (
+                            1.0
+                            - y2
+                            / 156.0
+                            * (
+                                1.0
+                                - y2
+                                / 210.0
+                                * (1.0 - y2 / 272.0 * (1.0 - y2 / 342.0 * (1.0 - y2 / 420.0)))
+                            )
+                        )
+                    )
+                )
+            )
+        )
+    )
+    cos_half = 1.0 - y2 / 2.0 * (
+        1.0
+        - y2
+        / 12.0
+        * (
+            1.0
+            - y2
+            / 30.0
+            * (
+                1.0
+                - y2
+                / 56.0
+                * (
+                    1.0
+                    - y2
+                    / 90.0
+                    * (
+                        1.0
+                        - y2
+                        / 132.0
+                        * (
+                            1.0
+                            - y2
+                            / 182.0
+                            * (1.0 - y2 / 240.0 * (1.0 - y2 / 306.0 * (1.0 - y2 / 380.0)))
+                        )
+                    )
+                )
+            )
+        )
+    )
+    return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def joint_rotations(theta, work):
     """cos and sin of each child link's rotation relative to its parent (-theta), per lane."""
     for i in range(1, theta.shape[0] + 1):
         for b in range(BLOCK):
-            work[i, W_COS, b] = math.cos(theta[i - 1, b])
-            work[i, W_SIN, b] = -math.sin(theta[i - 1, b])
+            s, c = sin_cos(theta[i - 1, b])
+            work[i, W_COS, b] = c
+            work[i, W_SIN, b] = -s
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)

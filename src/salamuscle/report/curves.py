@@ -49,7 +49,9 @@ def muscle_properties_figure(
     v_norm = np.linspace(-1.0, 1.0, 400)
     fig, ax = plt.subplots(2, 2, figsize=(10, 7), layout="constrained")
     ax[0, 0].plot(l_norm, muscle.passive_force(l_norm * l_opt, f_max, l_opt, w))
-    ax[0, 0].set(title="passive element", xlabel="l / l_opt", ylabel="F_pe / F_max", ylim=(0, 3))
+    ax[0, 0].set(
+        title="passive element", xlabel="l / l_opt", ylabel="F_pe (N)", ylim=(0, 3 * f_max)
+    )
     ax[0, 1].plot(l_norm, muscle.force_length(l_norm * l_opt, l_opt, w))
     ax[0, 1].set(title="force-length", xlabel="l / l_opt", ylabel="f_l")
     ax[1, 0].plot(v_norm, muscle.force_velocity(v_norm * v_max, v_max))
@@ -60,11 +62,11 @@ def muscle_properties_figure(
             muscle.contractile_force(a, l_norm * l_opt, 0.0, f_max, l_opt, w),
             label=f"a = {a:g}",
         )
-    ax[1, 1].set(title="contractile element, v = 0", xlabel="l / l_opt", ylabel="F_ce / F_max")
+    ax[1, 1].set(title="contractile element, v = 0", xlabel="l / l_opt", ylabel="F_ce (N)")
     ax[1, 1].legend(fontsize="small")
     for a in ax.flat:
         a.grid(alpha=0.3)
-    fig.suptitle(f"Hill muscle (Geyer), w = {w:.3g}")
+    fig.suptitle(f"Hill muscle (Geyer), F_max = {f_max:g} N, l_opt = {l_opt:g} m, w = {w:.3g}")
     return _save(fig, path)
 
 
@@ -121,11 +123,16 @@ def w_effect_figure(path: Path, w_robot: float | None = None) -> Path:
     return _save(fig, path)
 
 
-def muscle_curve_figures(out_dir: Path, w: float | None = None) -> list[Path]:
-    """Write the three muscle figures into ``out_dir``; ``w`` defaults to the robot's."""
+def muscle_curve_figures(
+    out_dir: Path, w: float | None = None, f_max: float = 1.0, l_opt: float = 0.095
+) -> list[Path]:
+    """Write the three muscle figures into ``out_dir``; ``w`` defaults to the robot's.
+
+    With the default F_max = 1 N the forces read as fractions of F_max, as in the thesis.
+    """
     w = joint.rescaled_w() if w is None else w
     return [
-        muscle_properties_figure(out_dir / "muscle_properties.png", w=w),
+        muscle_properties_figure(out_dir / "muscle_properties.png", w=w, l_opt=l_opt, f_max=f_max),
         w_rescaling_figure(out_dir / "w_rescaling.png"),
         w_effect_figure(out_dir / "w_effect.png", w_robot=w),
     ]
