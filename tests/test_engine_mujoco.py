@@ -1,14 +1,12 @@
 """The engine's multibody dynamics against MuJoCo on the same chain, in vacuum."""
 
+import mujoco
 import numpy as np
 import pytest
+from mujoco_chain import chain_xml
 
-mujoco = pytest.importorskip("mujoco")
-
-from mujoco_chain import chain_xml  # noqa: E402
-
-from salamuscle import engine, morphology  # noqa: E402
-from salamuscle.simulate import (  # noqa: E402
+from salamuscle import engine, morphology
+from salamuscle.simulate import (
     _GAUSS_S,
     _GAUSS_W,
     JointLimits,
@@ -16,7 +14,7 @@ from salamuscle.simulate import (  # noqa: E402
     pack_links,
     simulate,
 )
-from salamuscle.water import VACUUM  # noqa: E402
+from salamuscle.water import VACUUM
 
 
 @pytest.mark.parametrize("preset", ["salamander", "realistic-30"])
