@@ -132,3 +132,10 @@ def test_thesis_finite_difference_velocity_and_euler_activation_run():
         energy_model=None,
     )
     assert traj.ok.all()
+
+
+def test_a_sampled_stimulation_must_cover_the_run():
+    short = ReconstructedEMG.for_robot(ROBOT).sample(1.0, 0.01)
+    assert simulate(ROBOT, stimulation=short, duration=1.0, energy_model=None).ok.all()
+    with pytest.raises(InputError, match="covers 0 to 1 s"):
+        simulate(ROBOT, stimulation=short, duration=2.0)

@@ -454,9 +454,7 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
     """(kind, onsets, duty, amplitude, frequency, table) for the engine."""
     na = robot.n_joints
     empty = np.zeros((1, na, 2))
-    if mode == "passive":
-        return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty
-    if mode != "muscle":
+    if mode != "muscle":  # passive muscles, or joints driven without them
         return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty
     if stimulation is None:
         stimulation = ReconstructedEMG.for_robot(robot)
@@ -476,10 +474,8 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
     if isinstance(stimulation, RecordedEMG):
         u = stimulation.at(stimulation.time[0] + time, periodic=True)
     elif isinstance(stimulation, Stimulation):
-        flat = stimulation.u.reshape(stimulation.time.size, -1)
-        u = np.stack(
-            [np.interp(time, stimulation.time, flat[:, c]) for c in range(flat.shape[1])], 1
-        ).reshape(time.size, *stimulation.u.shape[1:])
+        sampled = RecordedEMG(stimulation.time, stimulation.u, "the stimulation")
+        u = sampled.at(stimulation.time[0] + time)
     else:
         raise InputError(
             f"stimulation must be a ReconstructedEMG, RecordedEMG or Stimulation, "
