@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 from conftest import ANGLE, ANGULAR_VELOCITY, F_MAX, L_OPT, MOMENT_ARM, UNIT, W
-from hypothesis import given
+from hypothesis import given, settings
 
 from salamuscle import InputError, energy, joint, muscle
 
@@ -71,6 +71,8 @@ def test_unknown_model_is_refused():
         _rate("margaria", 1.0, 1.0, 0.095, 0.0)
 
 
+# The first example compiles numba kernels: no per-example deadline.
+@settings(deadline=None, max_examples=200)
 @given(
     f_max=F_MAX, l_opt=L_OPT, r=MOMENT_ARM, theta=ANGLE, omega=ANGULAR_VELOCITY, u=UNIT, a=UNIT, w=W
 )

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 from conftest import ANGLE, ANGULAR_VELOCITY, F_MAX, L_OPT, MOMENT_ARM, UNIT, W
-from hypothesis import given
+from hypothesis import given, settings
 
 from salamuscle import InputError, joint, muscle
 
@@ -91,6 +91,8 @@ def test_rescaled_w_near_0_62():
     assert joint.rescaled_w() == pytest.approx(0.62, abs=0.015)
 
 
+# The first example compiles numba kernels: no per-example deadline.
+@settings(deadline=None, max_examples=200)
 @given(
     f_max=F_MAX,
     l_opt=L_OPT,

@@ -67,7 +67,6 @@ def _muscle_joint_torque(theta, theta_dot, a_left, a_right, f_max, l_opt, r, d, 
     return joint_torque_kernel(f_left, f_right, r)
 
 
-muscle_joint_torque_kernel = njit(cache=True)(_muscle_joint_torque)
 _muscle_joint_torque_ufunc = vectorize(cache=True)(_muscle_joint_torque)
 
 

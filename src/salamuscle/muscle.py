@@ -72,11 +72,6 @@ def _force_length_log_slope(l, l_opt, w):
     return 3.0 * C_FORCE_LENGTH * x * abs(x) / (l_opt * w)
 
 
-def _force_length_slope(l, l_opt, w):
-    # df_l/dl (1/m).
-    return force_length_kernel(l, l_opt, w) * force_length_log_slope_kernel(l, l_opt, w)
-
-
 def _force_velocity_slope(v, v_max):
     # df_v/dv (s/m), the branch of the side v is on (v = 0 belongs to lengthening).
     if v >= v_max:
@@ -89,7 +84,6 @@ def _force_velocity_slope(v, v_max):
 
 passive_force_slope_kernel = njit(cache=True)(_passive_force_slope)
 force_length_log_slope_kernel = njit(cache=True)(_force_length_log_slope)
-force_length_slope_kernel = njit(cache=True)(_force_length_slope)
 force_velocity_slope_kernel = njit(cache=True)(_force_velocity_slope)
 
 
