@@ -259,7 +259,7 @@ class RecordedEMG:
         elif t.min() < t0 - 1e-12 or t.max() > t1 + 1e-12:
             raise InputError(
                 f"{self.source} covers {t0:g} to {t1:g} s, but {t.min():g} to {t.max():g} s "
-                "was asked; shorten the run or pass periodic=True."
+                "was asked; shorten the run or repeat the recording (periodic=True)."
             )
         flat = self.u.reshape(self.time.size, -1)
         out = np.stack([np.interp(t, self.time, flat[:, c]) for c in range(flat.shape[1])], 1)

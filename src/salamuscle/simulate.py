@@ -112,6 +112,13 @@ class JointWave:
         amp = np.asarray(amplitude, dtype=float)
         return cls(amp, lag_per_joint * np.arange(amp.shape[-1]), frequency)
 
+    def angles_and_rates(self, time: float) -> tuple[np.ndarray, np.ndarray]:
+        """theta_j (rad) and dtheta_j/dt (rad/s) at ``time`` (s), each (sets, n_joints)."""
+        arg = 2 * math.pi * self.frequency * time - self.phase
+        return self.amplitude * np.sin(arg), self.amplitude * 2 * math.pi * self.frequency * np.cos(
+            arg
+        )
+
 
 @dataclass(frozen=True)
 class Trajectory:
@@ -328,9 +335,7 @@ def simulate(
     if initial_velocities is not None:
         v0[:, 3:] = _per_set("initial joint velocities", initial_velocities, n_sets, nj, " rad/s")
     if mode == "prescribed":
-        two_pi_f = 2 * math.pi * wave_frequency
-        q0[:, 3 : 3 + na] = wave_arr[:, :, 0] * np.sin(-wave_arr[:, :, 1])
-        v0[:, 3 : 3 + na] = wave_arr[:, :, 0] * two_pi_f * np.cos(-wave_arr[:, :, 1])
+        q0[:, 3 : 3 + na], v0[:, 3 : 3 + na] = wave.angles_and_rates(0.0)
     if initial_head_velocity is not None:
         v0[:, :3] = _per_set(
             "initial head velocity", initial_head_velocity, n_sets, 3, " (m/s, m/s, rad/s)"
@@ -366,7 +371,7 @@ def simulate(
         "ok": np.zeros(n_sets, dtype=np.bool_),
     }
     muscles = np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2))
-    iset = np.zeros(9, dtype=np.int64)
+    iset = np.zeros(batch.I_COUNT, dtype=np.int64)
     iset[batch.I_MODE] = MODES[mode]
     iset[batch.I_STIM] = stim_kind
     iset[batch.I_INTEGRATOR] = INTEGRATORS[integrator]
@@ -376,7 +381,7 @@ def simulate(
     iset[batch.I_CLAMP] = bool(clamp_energy)
     iset[batch.I_N_STEPS] = n_steps
     iset[batch.I_RECORD_EVERY] = record_every
-    fset = np.zeros(7)
+    fset = np.zeros(batch.F_COUNT)
     fset[batch.F_DT] = dt
     fset[batch.F_W] = w
     fset[batch.F_V_REL] = V_MAX_PER_L_OPT

@@ -65,7 +65,9 @@ JOINT_COLUMNS = 6
     I_N_STEPS,
     I_RECORD_EVERY,
 ) = range(9)
+I_COUNT = 9
 F_DT, F_W, F_V_REL, F_AMPLITUDE, F_FREQUENCY, F_WAVE_FREQUENCY, F_SLOW_FRACTION = range(7)
+F_COUNT = 7
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
