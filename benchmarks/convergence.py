@@ -17,8 +17,10 @@ import time
 import numpy as np
 from scipy.stats import spearmanr
 
-from salamuscle import morphology, reference
+from salamuscle import morphology
+from salamuscle.analysis import kinematic_error
 from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.target import thesis_target
 
 STEPS_MS = (0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 7.5, 10.0)
 REFERENCE_MS = 0.1
@@ -40,9 +42,7 @@ def metrics(traj, robot):
     speed = np.linalg.norm(head[:, -1] - head[:, 0], axis=1) / (traj.time[keep][-1] - 5.0)
     angles = traj.actuated_angles[:, keep]
     amplitude = (angles.max(axis=1) - angles.min(axis=1)) / 2
-    target = reference.target_kinematics()
-    desired = target.desired_angles(traj.time[keep])
-    error = np.mean(np.abs(angles - desired) / target.amplitude_max_rad, axis=(1, 2))
+    error = kinematic_error(angles, traj.time[keep], thesis_target())
     return speed / robot.reference_length, amplitude, 1.0 / error
 
 

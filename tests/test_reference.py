@@ -20,15 +20,6 @@ def test_target_kinematics_table_2_1():
     assert "2.1" in t.source
 
 
-def test_desired_angles_follow_summed_lags():
-    t = reference.target_kinematics()
-    # At 2*pi*f*t = Phi_8 joint 8 crosses zero upwards; Phi_8 = sum of the lags = 5.59 rad.
-    time = np.array([5.59 / (2 * np.pi)])
-    theta = t.desired_angles(time)
-    assert theta[0, 7] == pytest.approx(0.0, abs=1e-12)
-    assert theta[0, 0] == pytest.approx(0.085 * np.sin(5.59))
-
-
 def test_delvolve_tables_appendix_a4():
     d = reference.delvolve_duty_cycles()
     np.testing.assert_array_equal(d.cycle_classes_ms, [427, 473, 521])

@@ -8,13 +8,12 @@ last module; its first spring is the fixation of the tail to that module.
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from salamuscle import reference
+from salamuscle import reference, tomlfile
 from salamuscle.errors import InputError
 
 MODULE_LENGTH = 0.095
@@ -216,26 +215,18 @@ def preset(name: str, tail: bool = True) -> Robot:
     return PRESETS[name](tail)
 
 
+def load_robot(spec: str, tail: bool = True) -> Robot:
+    """A preset by name, or a robot TOML file when ``spec`` ends in ``.toml``; ``tail=False``
+    takes the tail off either."""
+    if spec.endswith(".toml"):
+        robot = robot_from_toml(spec)
+        return robot if tail or robot.tail is None else robot.without_tail()
+    return preset(spec, tail)
+
+
 _MODULE_KEYS = {"kind", "length", "width", "height", "mass"}
 _TAIL_KEYS = {"segments", "length", "height", "thickness", "density", "stiffness"}
 _ROBOT_KEYS = {"name", "reference_length", "modules", "tail"}
-
-
-def _check_keys(where: str, table: dict, allowed: set[str], required: set[str]) -> None:
-    unknown = sorted(set(table) - allowed)
-    if unknown:
-        raise InputError(
-            f"{where}: unknown key {unknown[0]!r}; allowed: {', '.join(sorted(allowed))}."
-        )
-    missing = sorted(required - set(table))
-    if missing:
-        raise InputError(f"{where}: missing key {missing[0]!r}.")
-
-
-def _number(where: str, key: str, value) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{where}: {key} must be a number, got {value!r}.")
-    return float(value)
 
 
 def robot_from_toml(path: str | Path) -> Robot:
@@ -245,43 +236,41 @@ def robot_from_toml(path: str | Path) -> Robot:
     segments, length, height, thickness (m), density (kg/m^3) and one spring constant per
     segment (N*m/rad). Unknown keys and inconsistent values are refused in one sentence.
     """
-    try:
-        with open(path, "rb") as f:
-            data = tomllib.load(f)
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror}.") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{path} is not valid TOML: {exc}.") from None
-    _check_keys(str(path), data, _ROBOT_KEYS, {"name", "modules"})
+    data = tomlfile.load(path)
+    tomlfile.check_keys(str(path), data, _ROBOT_KEYS, {"name", "modules"})
     modules = data["modules"]
     if not isinstance(modules, list) or not all(isinstance(m, dict) for m in modules):
         raise InputError(f"{path}: modules must be a list of [[modules]] tables.")
     built = []
     for i, m in enumerate(modules, start=1):
         where = f"{path}: module {i}"
-        _check_keys(where, m, _MODULE_KEYS, _MODULE_KEYS)
+        tomlfile.check_keys(where, m, _MODULE_KEYS, _MODULE_KEYS)
         built.append(
             Module(
                 str(m["kind"]),
-                *(_number(where, k, m[k]) for k in ("length", "width", "height", "mass")),
+                *(tomlfile.number(where, k, m[k]) for k in ("length", "width", "height", "mass")),
             )
         )
     tail = None
     if "tail" in data:
         t = data["tail"]
         where = f"{path}: tail"
-        _check_keys(where, t, _TAIL_KEYS, _TAIL_KEYS)
+        tomlfile.check_keys(where, t, _TAIL_KEYS, _TAIL_KEYS)
         count = t["segments"]
         if isinstance(count, bool) or not isinstance(count, int) or count < 1:
             raise InputError(f"{where}: segments must be a whole number >= 1, got {count!r}.")
         length, height, thickness, density = (
-            _number(where, k, t[k]) for k in ("length", "height", "thickness", "density")
+            tomlfile.number(where, k, t[k]) for k in ("length", "height", "thickness", "density")
         )
         seg = length / count
         plate = Module("tail", seg, thickness, height, seg * height * thickness * density)
         stiffness = t["stiffness"]
         if not isinstance(stiffness, list):
             raise InputError(f"{where}: stiffness must be a list of {count} numbers.")
-        tail = Tail((plate,) * count, tuple(_number(where, "stiffness", k) for k in stiffness))
-    reference_length = _number(str(path), "reference_length", data.get("reference_length", 0.0))
+        tail = Tail(
+            (plate,) * count, tuple(tomlfile.number(where, "stiffness", k) for k in stiffness)
+        )
+    reference_length = tomlfile.number(
+        str(path), "reference_length", data.get("reference_length", 0.0)
+    )
     return Robot(str(data["name"]), tuple(built), tail, reference_length)

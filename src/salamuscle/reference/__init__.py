@@ -53,6 +53,7 @@ class TargetKinematics:
     """Median salamander joint kinematics at 1 Hz (thesis table 2.1).
 
     ``phase_lag_rad[j]`` is the lag of joint j behind joint j-1 (NaN for the first joint).
+    `salamuscle.target.thesis_target` turns it into the desired angles.
     """
 
     joint: np.ndarray
@@ -60,23 +61,6 @@ class TargetKinematics:
     amplitude_sinefit_rad: np.ndarray
     phase_lag_rad: np.ndarray
     source: str
-
-    @property
-    def cumulative_phase_rad(self) -> np.ndarray:
-        """Phase Phi_j of each joint behind joint 1 (rad): the summed lags, 0 for joint 1."""
-        return np.concatenate([[0.0], np.cumsum(self.phase_lag_rad[1:])])
-
-    def desired_angles(
-        self, time: np.ndarray, frequency: float = 1.0, amplitude: str = "max"
-    ) -> np.ndarray:
-        """theta_j(t) = A_j sin(2 pi f t - Phi_j) in rad, shape (len(time), n_joints).
-
-        ``amplitude`` is ``"max"`` for the (max-min)/2 row (the thesis' choice) or
-        ``"sinefit"`` for the sine-fit row.
-        """
-        amp = {"max": self.amplitude_max_rad, "sinefit": self.amplitude_sinefit_rad}[amplitude]
-        phase = 2 * np.pi * frequency * np.asarray(time, dtype=float)[:, None]
-        return amp * np.sin(phase - self.cumulative_phase_rad)
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,8 @@ from salamuscle import joint, muscle
 from salamuscle.emg import LEFT, RIGHT, Stimulation
 
 
-def _save(fig, path: Path) -> Path:
+def save_figure(fig, path: Path) -> Path:
+    """Write ``fig`` as PNG at ``path`` (folders created) and close it."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
@@ -37,7 +38,7 @@ def emg_figure(stimulation: Stimulation, path: Path, title: str = "Reconstructed
     axes[0, 0].legend(loc="upper right", ncol=2, fontsize="small")
     axes[0, 0].set_title(title)
     axes[-1, 0].set_xlabel("time (s)")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def muscle_properties_figure(
@@ -67,7 +68,7 @@ def muscle_properties_figure(
     for a in ax.flat:
         a.grid(alpha=0.3)
     fig.suptitle(f"Hill muscle (Geyer), F_max = {f_max:g} N, l_opt = {l_opt:g} m, w = {w:.3g}")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def w_rescaling_figure(path: Path) -> Path:
@@ -89,7 +90,7 @@ def w_rescaling_figure(path: Path) -> Path:
     )
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def w_effect_figure(path: Path, w_robot: float | None = None) -> Path:
@@ -120,7 +121,7 @@ def w_effect_figure(path: Path, w_robot: float | None = None) -> Path:
     )
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def muscle_curve_figures(

@@ -1,0 +1,178 @@
+"""The HTML report of one swim, laid out like one run of the thesis' "Appendix: All
+Optimization": parameters, swimming data, speeds, then the figures and the animation."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from salamuscle import __version__
+from salamuscle.analysis import SwimAnalysis
+from salamuscle.report.html import Figure, Section, Table, write_page
+
+LITERATURE_FROUDE = "0.75 +- 0.04 (D'Aout and Aerts 1997, a Froude efficiency)"
+
+
+def parameter_table(f_max, l_opt, r, time_lag: float) -> Table:
+    """Per joint F_max (N), l_opt (m), r (m), and the time lag (s) in the caption."""
+    rows = [
+        [j + 1, float(f), float(lo), float(rr)]
+        for j, (f, lo, rr) in enumerate(zip(f_max, l_opt, r, strict=True))
+    ]
+    return Table(
+        f"Muscle parameters (time lag {time_lag:.4g} s)",
+        ["joint", "F_max (N)", "l_opt (m)", "r (m)"],
+        rows,
+    )
+
+
+def swimming_tables(result: SwimAnalysis, target, reference: SwimAnalysis) -> list[Table]:
+    """Per joint kinematics against the target, lateral displacement per point, speeds."""
+    n = result.amplitude_rad.size
+    lag = np.concatenate([[np.nan], result.phase_lag_rad])
+    lag_cycles = np.concatenate([[np.nan], result.phase_lag_cycles])
+    joints = Table(
+        "Swimming data per joint",
+        [
+            "joint",
+            "amplitude (rad)",
+            "salamander (rad)",
+            "sine-fit amplitude (rad)",
+            "phase lag (rad)",
+            "salamander (rad)",
+            "phase lag (cycles)",
+            "frequency (Hz)",
+        ],
+        [
+            [
+                j + 1,
+                float(result.amplitude_rad[j]),
+                float(target.amplitude_rad[j]),
+                float(result.amplitude_sinefit_rad[j]),
+                float(lag[j]),
+                float(target.phase_lag_rad[j]),
+                float(lag_cycles[j]),
+                float(result.frequency_hz[j]),
+            ]
+            for j in range(n)
+        ],
+    )
+    lateral = Table(
+        "Lateral displacement, (max-min)/2 across the swimming direction (BL)",
+        ["point", "robot", "target angles imposed"],
+        [
+            [i, float(a), float(b)]
+            for i, (a, b) in enumerate(
+                zip(result.lateral_displacement_bl, reference.lateral_displacement_bl, strict=True)
+            )
+        ],
+    )
+    speeds = Table(
+        "Speed data",
+        ["quantity", "robot", "target angles imposed"],
+        [
+            ["speed U (BL/s)", result.speed_bl_per_s, reference.speed_bl_per_s],
+            ["body-wave speed V (BL/s)", result.wave_speed_bl_per_s, reference.wave_speed_bl_per_s],
+            ["slip ratio U/V ('efficiency')", result.efficiency, reference.efficiency],
+            [
+                "Froude efficiency (elongated-body theory)",
+                result.froude_efficiency,
+                reference.froude_efficiency,
+            ],
+            ["distance (BL)", result.distance_bl, reference.distance_bl],
+            ["error (MODEL.md 6)", result.error, reference.error],
+            ["fitness 1/error", 1 / result.error if result.error > 0 else None, None],
+        ],
+    )
+    return [joints, lateral, speeds]
+
+
+def muscle_table(result: SwimAnalysis) -> Table:
+    """Working zones and energy per joint."""
+    lo, hi = result.l_over_l_opt_min, result.l_over_l_opt_max
+    return Table(
+        "Muscle working zones (l/l_opt) and metabolic energy over the window",
+        [
+            "joint",
+            "left min",
+            "left max",
+            "right min",
+            "right max",
+            "energy (J)",
+            "power (W)",
+            "onset after longest (cycles)",
+        ],
+        [
+            [
+                j + 1,
+                float(lo[j, 0]),
+                float(hi[j, 0]),
+                float(lo[j, 1]),
+                float(hi[j, 1]),
+                float(result.energy_j[j]),
+                float(result.mean_power_w[j]),
+                None if result.timing is None else float(result.timing.onset_phase[j]),
+            ]
+            for j in range(lo.shape[0])
+        ],
+    )
+
+
+CAPTIONS = {
+    "angles": "Desired (dashed) and obtained joint angles; the analysis window starts at the "
+    "dotted line (thesis fig 4.14).",
+    "amplitude": "Joint amplitude against the salamander (thesis fig 4.15).",
+    "phase_lag": "Phase lag to the joint in front, between the two joints (thesis fig 4.16).",
+    "lateral": "Lateral displacement of the points 0 (snout tip) to the tail tip. The thesis "
+    "does not tabulate the salamander's, so the reference is this robot with the target "
+    "angles imposed exactly (thesis fig 4.17).",
+    "timing": "Stimulation against body curvature, D'Aout style (thesis fig 4.18).",
+    "working_zone": "Each muscle's range on its force-length curve (thesis fig 4.20).",
+    "energy": "Metabolic energy per joint (thesis fig 4.21).",
+}
+
+
+def write_swim_report(setup, result, reference, figures: dict, movies: list[Path], path: Path):
+    """Write the report of one swim (`salamuscle.swim.run_swim` calls it)."""
+    p = setup.params
+    run = Section(
+        "Run",
+        notes=[
+            f"Robot {setup.robot.name}, reconstructed EMG at {setup.frequency:g} Hz, "
+            f"{setup.duration:g} s with steps of {setup.dt * 1e3:g} ms; analysed over "
+            f"{result.window_start_s:g}-{result.window_end_s:g} s ({result.n_cycles} cycles). "
+            f"Target: {setup.target.source}.",
+            "U/V is the slip ratio, which the thesis called efficiency; the salamander's "
+            f"{LITERATURE_FROUDE} compares with the Froude efficiency row.",
+        ],
+        tables=[parameter_table(p.f_max[0], p.l_opt[0], p.r[0], float(p.time_lag[0]))],
+    )
+    kinematics = Section(
+        "Kinematics",
+        tables=swimming_tables(result, setup.target, reference),
+        figures=[
+            Figure(figures[k], CAPTIONS[k]) for k in ("angles", "amplitude", "phase_lag", "lateral")
+        ],
+    )
+    muscles = Section(
+        "Muscles",
+        tables=[muscle_table(result)],
+        figures=[Figure(figures[k], CAPTIONS[k]) for k in ("timing", "working_zone", "energy")],
+    )
+    sections = [run, kinematics, muscles]
+    gifs = [m for m in movies if m.suffix == ".gif"]
+    if gifs:
+        sections.append(
+            Section(
+                "Animation",
+                notes=["Seen from above; muscles coloured by activation."],
+                figures=[Figure(gifs[0], "The swimming body, 5 s after the transient.")],
+            )
+        )
+    return write_page(
+        path,
+        f"Swim: {setup.robot.name} at {setup.frequency:g} Hz",
+        sections,
+        f"salamuscle {__version__}",
+    )

@@ -1,0 +1,161 @@
+"""Target kinematics: the joint angles a fitted robot should swim with.
+
+A target holds, per actuated joint, an amplitude A_j (rad) and the phase lag of joint j
+behind joint j-1 (rad, none for the first joint), optionally their spread (standard
+deviation) across animals. The desired angle is theta_j(t) = A_j sin(2 pi f t - Phi_j),
+Phi_j the summed lags (MODEL.md section 5). The default is the thesis' table 2.1; a CSV of
+the same columns (the tracking pipeline writes one) replaces it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from salamuscle import reference, validation
+from salamuscle.errors import InputError
+
+CSV_COLUMNS = ("joint", "amplitude_rad", "phase_lag_rad")
+CSV_SPREAD_COLUMNS = ("amplitude_sd_rad", "phase_lag_sd_rad")
+
+
+@dataclass(frozen=True)
+class Target:
+    """Per-joint amplitude (rad), lag behind the previous joint (rad, NaN for joint 1), their
+    spreads (rad, NaN where unknown) and the frequency (Hz) the lags refer to."""
+
+    amplitude_rad: np.ndarray
+    phase_lag_rad: np.ndarray
+    amplitude_sd_rad: np.ndarray
+    phase_lag_sd_rad: np.ndarray
+    frequency: float = 1.0
+    source: str = ""
+
+    def __post_init__(self) -> None:
+        amp = np.asarray(self.amplitude_rad, dtype=float)
+        if amp.ndim != 1 or amp.size == 0:
+            raise InputError("a target needs one amplitude per joint.")
+        validation.positive("target amplitude", amp, " rad")
+        lag = np.asarray(self.phase_lag_rad, dtype=float).copy()
+        if lag.shape != amp.shape:
+            raise InputError(
+                f"a target needs one phase lag per joint ({amp.size}), got {lag.size}."
+            )
+        lag[0] = np.nan
+        validation.finite("target phase lag", lag[1:], " rad")
+        spreads = []
+        for name, value in (
+            ("amplitude spread", self.amplitude_sd_rad),
+            ("phase lag spread", self.phase_lag_sd_rad),
+        ):
+            sd = np.broadcast_to(np.asarray(value, dtype=float), amp.shape).copy()
+            known = sd[~np.isnan(sd)]
+            validation.at_least(f"target {name}", known, 0.0, " rad")
+            spreads.append(sd)
+        validation.positive("target frequency", self.frequency, " Hz")
+        object.__setattr__(self, "amplitude_rad", amp.copy())
+        object.__setattr__(self, "phase_lag_rad", lag)
+        object.__setattr__(self, "amplitude_sd_rad", spreads[0])
+        object.__setattr__(self, "phase_lag_sd_rad", spreads[1])
+
+    @property
+    def n_joints(self) -> int:
+        return self.amplitude_rad.size
+
+    @property
+    def cumulative_phase_rad(self) -> np.ndarray:
+        """Phase Phi_j of each joint behind joint 1 (rad): the summed lags, 0 for joint 1."""
+        return np.concatenate([[0.0], np.cumsum(self.phase_lag_rad[1:])])
+
+    def desired_angles(self, time: np.ndarray, frequency: float | None = None) -> np.ndarray:
+        """theta_j(t) = A_j sin(2 pi f t - Phi_j) (rad), shape (len(time), n_joints); ``f``
+        defaults to the target's frequency. Lags stay in rad at any frequency, as the thesis
+        rescaled its data to 1 Hz by keeping phases and amplitudes."""
+        f = self.frequency if frequency is None else frequency
+        arg = 2 * np.pi * f * np.asarray(time, dtype=float)[:, None]
+        return self.amplitude_rad * np.sin(arg - self.cumulative_phase_rad)
+
+
+def thesis_target(amplitude: str = "max") -> Target:
+    """The median salamander kinematics of thesis table 2.1 at 1 Hz; ``amplitude`` picks
+    the (max-min)/2 row (``"max"``, the thesis' choice) or the sine-fit row."""
+    table = reference.target_kinematics()
+    rows = {"max": table.amplitude_max_rad, "sinefit": table.amplitude_sinefit_rad}
+    if amplitude not in rows:
+        raise InputError(f"amplitude must be 'max' or 'sinefit', got {amplitude!r}.")
+    unknown = np.full(table.joint.size, np.nan)
+    return Target(rows[amplitude], table.phase_lag_rad, unknown, unknown, 1.0, table.source)
+
+
+def target_from_csv(path: str | Path, frequency: float = 1.0) -> Target:
+    """A target from a CSV with columns ``joint, amplitude_rad, phase_lag_rad`` and
+    optionally ``amplitude_sd_rad, phase_lag_sd_rad``; the first joint's lag may be empty.
+    Lines starting with ``#`` are comments (a ``# source:`` line names the data)."""
+    path = Path(path)
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except OSError as exc:
+        raise InputError(f"cannot read the target file {path}: {exc.strerror}.") from None
+    source = next(
+        (ln.removeprefix("# source:").strip() for ln in lines if ln.startswith("# source:")),
+        str(path),
+    )
+    rows = [ln for ln in lines if ln.strip() and not ln.startswith("#")]
+    if not rows:
+        raise InputError(f"the target file {path} has no header line.")
+    header = [h.strip() for h in rows[0].split(",")]
+    missing = [c for c in CSV_COLUMNS if c not in header]
+    if missing:
+        raise InputError(f"the target file {path} lacks the column(s) {', '.join(missing)}.")
+    unknown = [c for c in header if c not in CSV_COLUMNS + CSV_SPREAD_COLUMNS]
+    if unknown:
+        raise InputError(f"the target file {path} has unknown column(s) {', '.join(unknown)}.")
+    columns: dict[str, list[float]] = {c: [] for c in header}
+    for number, line in enumerate(rows[1:], start=2):
+        cells = [c.strip() for c in line.split(",")]
+        if len(cells) != len(header):
+            raise InputError(
+                f"line {number} of {path} has {len(cells)} cells, the header {len(header)}."
+            )
+        for name, cell in zip(header, cells, strict=True):
+            try:
+                columns[name].append(float(cell) if cell else np.nan)
+            except ValueError:
+                raise InputError(
+                    f"line {number} of {path}: {name} is {cell!r}, not a number."
+                ) from None
+    joint = np.array(columns["joint"])
+    if joint.size == 0 or not np.array_equal(joint, np.arange(1, joint.size + 1)):
+        raise InputError(f"the joints of {path} must be numbered 1, 2, ... in order.")
+    nan = np.full(joint.size, np.nan)
+    return Target(
+        np.array(columns["amplitude_rad"]),
+        np.array(columns["phase_lag_rad"]),
+        np.array(columns.get("amplitude_sd_rad", nan)),
+        np.array(columns.get("phase_lag_sd_rad", nan)),
+        frequency,
+        source,
+    )
+
+
+def write_target_csv(target: Target, path: str | Path) -> Path:
+    """Write ``target`` in the format `target_from_csv` reads."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+
+    def cell(v: float) -> str:
+        return "" if np.isnan(v) else f"{v:.6g}"
+
+    lines = [f"# source: {target.source}", ",".join(CSV_COLUMNS + CSV_SPREAD_COLUMNS)]
+    for j in range(target.n_joints):
+        values = (
+            target.amplitude_rad[j],
+            target.phase_lag_rad[j],
+            target.amplitude_sd_rad[j],
+            target.phase_lag_sd_rad[j],
+        )
+        lines.append(",".join([str(j + 1), *map(cell, values)]))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return path

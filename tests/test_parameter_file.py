@@ -1,0 +1,53 @@
+"""Muscle parameter files: round trip and every refusal the swim command relies on."""
+
+import numpy as np
+import pytest
+
+from salamuscle.errors import InputError
+from salamuscle.parameter_file import read_parameters, write_parameters
+from salamuscle.simulate import MuscleParameters
+
+
+def test_round_trip_is_exact(tmp_path):
+    rng = np.random.default_rng(0)
+    params = MuscleParameters(
+        rng.uniform(0, 200, (2, 8)),
+        rng.uniform(0.07, 0.15, (2, 8)),
+        rng.uniform(0, 0.1, (2, 8)),
+        rng.uniform(0, 1, 2),
+    )
+    path = write_parameters(params, tmp_path / "p.toml", set_index=1, comment="best of run x")
+    back = read_parameters(path, 8)
+    np.testing.assert_array_equal(back.f_max[0], params.f_max[1])
+    np.testing.assert_array_equal(back.l_opt[0], params.l_opt[1])
+    np.testing.assert_array_equal(back.r[0], params.r[1])
+    assert back.time_lag[0] == params.time_lag[1]
+    assert path.read_text().startswith("# best of run x")
+
+
+GOOD = "f_max = [30, 30]\nl_opt = [0.09, 0.09]\nr = [0.095, 0.095]\ntime_lag = 0.1\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        (GOOD + "gain = 2\n", "unknown key 'gain'"),
+        (GOOD.replace("time_lag = 0.1\n", ""), "missing key 'time_lag'"),
+        (GOOD.replace("[30, 30]", "[30, 30, 30]"), "f_max needs 2 values"),
+        (GOOD.replace("[30, 30]", "30"), "f_max must be a list"),
+        (GOOD.replace("[30, 30]", '[30, "a"]'), "f_max must be a number"),
+        (GOOD.replace("[0.09, 0.09]", "[0.09, -0.09]"), "l_opt"),
+        (GOOD.replace("[30, 30]", "[30, nan]"), "f_max"),
+        ("f_max = [", "not valid TOML"),
+    ],
+)
+def test_bad_files_are_refused_in_one_sentence(tmp_path, text, message):
+    path = tmp_path / "p.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message):
+        read_parameters(path, 2)
+
+
+def test_a_missing_file(tmp_path):
+    with pytest.raises(InputError, match="cannot read"):
+        read_parameters(tmp_path / "none.toml", 2)

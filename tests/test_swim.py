@@ -1,0 +1,209 @@
+"""The `swim` command end to end, its refusals, and its report in a real browser."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from salamuscle import morphology
+from salamuscle.errors import InputError
+from salamuscle.swim import prepare_swim
+from salamuscle.target import thesis_target
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+# CI installs Chromium and sets this, so that the browser test cannot silently skip there.
+REQUIRE_BROWSER = os.environ.get("SALAMUSCLE_REQUIRE_BROWSER") == "1"
+FIGURES = 7  # figs 4.14-4.18, 4.20, 4.21
+METRIC_KEYS = (
+    "amplitude_rad",
+    "phase_lag_rad",
+    "lateral_displacement_bl",
+    "speed_bl_per_s",
+    "wave_speed_bl_per_s",
+    "efficiency",
+    "froude_efficiency",
+    "error",
+)
+
+
+def run(*args, cwd=None):
+    return subprocess.run(
+        [sys.executable, "-m", "salamuscle", *args], capture_output=True, text=True, cwd=cwd
+    )
+
+
+@pytest.fixture(scope="module")
+def swim_dir(tmp_path_factory):
+    out = tmp_path_factory.mktemp("swim") / "result"
+    result = run("swim", "--duration", "6", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert "speed U BL/s" in result.stdout and "tail tip" in result.stdout
+    return out
+
+
+def test_swim_writes_every_output(swim_dir):
+    for name in (
+        "metrics.json",
+        "parameters.toml",
+        "timeseries.csv",
+        "trajectory.npz",
+        "report.html",
+        "animation.gif",
+        "figures/angles.png",
+        "figures/amplitude.png",
+        "figures/phase_lag.png",
+        "figures/lateral_displacement.png",
+        "figures/timing.png",
+        "figures/working_zones.png",
+        "figures/energy.png",
+    ):
+        assert (swim_dir / name).stat().st_size > 100, name
+    # Nothing is left of the staging folder.
+    assert [p.name for p in swim_dir.parent.iterdir()] == ["result"]
+
+
+def test_metrics_json_holds_the_promised_keys_consistently(swim_dir):
+    metrics = json.loads((swim_dir / "metrics.json").read_text())
+    for key in METRIC_KEYS:
+        assert key in metrics, key
+    assert len(metrics["amplitude_rad"]) == 8
+    assert len(metrics["phase_lag_rad"]) == 7
+    assert len(metrics["lateral_displacement_bl"]) == 10
+    assert metrics["efficiency"] == pytest.approx(
+        metrics["speed_bl_per_s"] / metrics["wave_speed_bl_per_s"]
+    )
+    assert 0 < metrics["froude_efficiency"] < 1
+    assert metrics["run"]["parameters"]["f_max"] == [30.0] * 8
+    # The amplitudes in the JSON are those of the angles in the time series.
+    data = np.genfromtxt(swim_dir / "timeseries.csv", delimiter=",", names=True)
+    window = data["time_s"] >= 5.0 - 1e-9
+    theta = data["theta_3_rad"][window]
+    assert metrics["amplitude_rad"][2] == pytest.approx((theta.max() - theta.min()) / 2)
+    # And the error is the thesis' formula applied to the time series.
+    amplitude = thesis_target().amplitude_rad
+    error = np.mean(
+        [
+            np.mean(np.abs(data[f"theta_{j}_rad"] - data[f"desired_{j}_rad"])[window]) / a
+            for j, a in zip(range(1, 9), amplitude, strict=True)
+        ]
+    )
+    assert metrics["error"] == pytest.approx(error)
+
+
+def test_parameters_written_read_back_by_swim(swim_dir, tmp_path):
+    """The parameters.toml a swim writes is a valid --params file."""
+    result = run(
+        "swim",
+        "--params",
+        str(swim_dir / "parameters.toml"),
+        "--duration",
+        "1",
+        "--transient",
+        "0",
+        "--no-animation",
+        "--out",
+        str(tmp_path / "again"),
+    )
+    assert result.returncode == 0, result.stderr
+    assert json.loads((tmp_path / "again" / "metrics.json").read_text())["n_cycles"] == 1
+
+
+def _params(n=8, extra="", drop=None):
+    rows = {
+        "f_max": "[" + ", ".join(["30.0"] * n) + "]",
+        "l_opt": "[" + ", ".join(["0.09"] * n) + "]",
+        "r": "[" + ", ".join(["0.095"] * n) + "]",
+        "time_lag": "0.0",
+    }
+    return "".join(f"{k} = {v}\n" for k, v in rows.items() if k != drop) + extra
+
+
+@pytest.mark.parametrize(
+    ("args", "params", "message"),
+    [
+        (["--robot", "newt"], None, "unknown robot preset 'newt'"),
+        (["--duration", "-1"], None, "duration must be > 0"),
+        (["--duration", "5.5"], None, "at least one cycle"),
+        (["--frequency", "0"], None, "frequency"),
+        (["--water", "body_colour=3"], None, "unknown water option"),
+        ([], _params(extra="gain = 1\n"), "unknown key 'gain'"),
+        ([], _params(drop="time_lag"), "missing key 'time_lag'"),
+        ([], _params(n=7), "needs 8 values"),
+        ([], _params(extra="[table\n"), "not valid TOML"),
+    ],
+)
+def test_bad_input_exits_2_with_one_sentence_and_writes_nothing(tmp_path, args, params, message):
+    if params is not None:
+        (tmp_path / "p.toml").write_text(params)
+        args = [*args, "--params", str(tmp_path / "p.toml")]
+    out = tmp_path / "out"
+    result = run("swim", *args, "--out", str(out))
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
+    assert [p.name for p in tmp_path.iterdir()] in ([], ["p.toml"])
+
+
+def test_an_earlier_result_is_kept_without_overwrite(swim_dir):
+    before = (swim_dir / "metrics.json").read_bytes()
+    result = run("swim", "--duration", "6", "--out", str(swim_dir))
+    assert result.returncode == 2
+    assert "already holds a swim result" in result.stderr
+    assert (swim_dir / "metrics.json").read_bytes() == before
+
+
+def test_prepare_swim_refuses_a_time_lag_beyond_one_period():
+    from salamuscle.simulate import MuscleParameters
+
+    robot = morphology.preset("salamander")
+    params = MuscleParameters.uniform(8, time_lag=1.2)
+    with pytest.raises(InputError, match="time_lag"):
+        prepare_swim(robot, params)
+
+
+@pytest.mark.skipif(
+    CHROMIUM is None and not REQUIRE_BROWSER, reason="Debian's chromium is not installed"
+)
+def test_report_renders_in_chromium_without_console_errors(swim_dir):
+    from playwright.sync_api import sync_playwright
+
+    assert CHROMIUM is not None, "SALAMUSCLE_REQUIRE_BROWSER=1 but chromium is not installed"
+    messages, page_errors = [], []
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=CHROMIUM,
+            args=[
+                "--no-sandbox",
+                "--disable-gpu",
+                "--disable-background-networking",
+                "--disable-component-update",
+                "--disable-sync",
+                "--no-first-run",
+            ],
+        )
+        page = browser.new_page()
+        page.on("console", lambda msg: messages.append((msg.type, msg.text)))
+        page.on("pageerror", lambda exc: page_errors.append(str(exc)))
+        page.goto(Path(swim_dir / "report.html").resolve().as_uri())
+        page.wait_for_load_state("load")
+        images = page.evaluate(
+            "Array.from(document.images).map(i => [i.complete, i.naturalWidth, i.naturalHeight,"
+            " i.getBoundingClientRect().width])"
+        )
+        tables = page.evaluate("document.querySelectorAll('table').length")
+        title = page.title()
+        browser.close()
+    assert len(images) == FIGURES + 1  # the figures and the animation
+    for complete, width, height, shown in images:
+        assert complete and width > 100 and height > 100 and shown > 100
+    assert tables >= 4
+    assert "salamander" in title
+    assert not page_errors
+    assert not [m for m in messages if m[0] == "error"]
