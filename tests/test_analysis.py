@@ -210,3 +210,21 @@ def test_analyse_refuses_a_bad_set_or_too_short_a_run():
     three = Target(np.ones(3), np.zeros(3), np.nan, np.nan)
     with pytest.raises(InputError, match="the target has 3 joints"):
         analysis.analyse(traj, robot, 1.0, target=three, transient=1.0)
+
+
+def test_a_trajectory_as_target_repeats_its_own_cycle():
+    robot = morphology.preset("salamander", tail=False)
+    traj, amp, lag, _ = _synthetic_trajectory(robot)
+    target = analysis.target_from_trajectory(traj, 1.0)
+    np.testing.assert_allclose(target.amplitude_rad, amp, rtol=2e-3)
+    np.testing.assert_allclose(target.phase_lag_rad[1:], lag, atol=1e-6)
+    t = np.linspace(5.0, 10.0, 777)
+    phase = np.concatenate([[0], np.cumsum(lag)])
+    exact = amp * np.sin(2 * np.pi * t[:, None] - phase)
+    np.testing.assert_allclose(target.desired_angles(t), exact, atol=2e-3 * amp.max())
+    # Its own angles score (almost) no error.
+    window = analysis.analysis_window(traj.time, 1.0, 5.0)
+    error = analysis.kinematic_error(traj.actuated_angles[:, window], traj.time[window], target)
+    assert error[0] < 5e-3
+    with pytest.raises(InputError, match="at least 4"):
+        analysis.target_from_trajectory(traj, 30.0)

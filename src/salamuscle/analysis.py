@@ -266,6 +266,49 @@ def activation_timing(
     )
 
 
+def target_from_trajectory(
+    trajectory,
+    frequency: float,
+    *,
+    transient: float = DEFAULT_TRANSIENT,
+    set_index: int = 0,
+    samples: int = 100,
+    source: str = "a simulated swim",
+) -> Target:
+    """The kinematics of set ``set_index`` as a target: each whole cycle of its actuated
+    joint angles over the window, interpolated linearly at the phases k/``samples``
+    (phase = f t mod 1) and averaged over the cycles, as the waveform; the (max-min)/2
+    amplitudes of that waveform and the sine-fit lags."""
+    window = analysis_window(trajectory.time, frequency, transient)
+    time = trajectory.time[window]
+    angles = trajectory.actuated_angles[set_index, window]
+    period = 1.0 / frequency
+    grid = np.arange(samples) / samples
+    n_cycles = round((time[-1] - time[0]) * frequency)
+    cycles = []
+    for c in range(n_cycles):
+        inside = (time >= time[0] + c * period - 1e-9) & (time < time[0] + (c + 1) * period)
+        if inside.sum() < 4:
+            raise InputError(
+                f"a cycle holds {inside.sum()} recorded instants; a waveform needs at least 4."
+            )
+        phase = np.mod(frequency * time[inside], 1.0)
+        cycles.append(
+            [np.interp(grid, phase, angles[inside, j], period=1.0) for j in range(angles.shape[1])]
+        )
+    wave = np.mean(cycles, axis=0).T
+    lags = phase_lags(sine_fit(time, angles).phase)
+    return Target(
+        0.5 * (wave.max(axis=0) - wave.min(axis=0)),
+        np.concatenate([[np.nan], lags]),
+        np.nan,
+        np.nan,
+        frequency,
+        source,
+        wave,
+    )
+
+
 def lateral_point_indices(robot: Robot) -> np.ndarray:
     """Indices into ``Trajectory.points`` of the snout tip, the actuated joints and the tail
     tip (the thesis' points 0..9 on the salamander robot)."""

@@ -128,10 +128,13 @@ def run_swim(
     out: Path,
     overwrite: bool = False,
     progress: Callable[[str], None] = lambda stage: None,
+    extra_sections: tuple = (),
 ) -> SwimResult:
     """Simulate, analyse and write everything into ``out``. The files are written into a
     staging folder beside ``out`` and moved in only once all exist, so an interruption or
-    an error leaves ``out`` as it was. ``progress`` is called with each stage's name."""
+    an error leaves ``out`` as it was. ``progress`` is called with each stage's name;
+    ``extra_sections`` (`salamuscle.report.html.Section`) go into the report after its
+    first section (a fitting run's history, for instance)."""
     out = Path(out)
     check_output_folder(out, overwrite)
     robot, f = setup.robot, setup.frequency
@@ -168,7 +171,9 @@ def run_swim(
     out.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
     try:
-        files = _write_results(setup, traj, result, reference, staging, progress)
+        files = _write_results(
+            setup, traj, result, reference, staging, progress, list(extra_sections)
+        )
         progress("finishing")
         out.mkdir(exist_ok=True)
         moved = []
@@ -182,7 +187,9 @@ def run_swim(
     return SwimResult(setup, traj, result, reference, out, moved)
 
 
-def _write_results(setup, traj, result, reference, folder: Path, progress) -> list[Path]:
+def _write_results(
+    setup, traj, result, reference, folder: Path, progress, extra_sections
+) -> list[Path]:
     from salamuscle.report import figures
     from salamuscle.report.animation import ffmpeg_available, write_animation
     from salamuscle.report.swim_page import write_swim_report
@@ -239,7 +246,11 @@ def _write_results(setup, traj, result, reference, folder: Path, progress) -> li
             movies.append(write_animation(traj, robot, folder / "animation.mp4", start=start))
         files += movies
     progress("writing the report")
-    files.append(write_swim_report(setup, result, reference, figs, movies, folder / "report.html"))
+    files.append(
+        write_swim_report(
+            setup, result, reference, figs, movies, folder / "report.html", extra_sections
+        )
+    )
     return files
 
 

@@ -4,7 +4,9 @@ A target holds, per actuated joint, an amplitude A_j (rad) and the phase lag of 
 behind joint j-1 (rad, none for the first joint), optionally their spread (standard
 deviation) across animals. The desired angle is theta_j(t) = A_j sin(2 pi f t - Phi_j),
 Phi_j the summed lags (MODEL.md section 5). The default is the thesis' table 2.1; a CSV of
-the same columns (the tracking pipeline writes one) replaces it.
+the same columns (the tracking pipeline writes one) replaces it. A target may instead carry
+a whole periodic waveform per joint (`salamuscle.analysis.target_from_trajectory`: the
+kinematics of a simulated or recorded swim), for fits that must match more than a sine.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ class Target:
     phase_lag_sd_rad: np.ndarray
     frequency: float = 1.0
     source: str = ""
+    waveform: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         amp = np.asarray(self.amplitude_rad, dtype=float)
@@ -55,6 +58,14 @@ class Target:
             validation.at_least(f"target {name}", known, 0.0, " rad")
             spreads.append(sd)
         validation.positive("target frequency", self.frequency, " Hz")
+        if self.waveform is not None:
+            wave = validation.finite("target waveform", self.waveform, " rad")
+            if wave.ndim != 2 or wave.shape[1] != amp.size or wave.shape[0] < 4:
+                raise InputError(
+                    f"a target waveform needs (samples >= 4, {amp.size}) values, "
+                    f"got shape {wave.shape}."
+                )
+            object.__setattr__(self, "waveform", wave.copy())
         object.__setattr__(self, "amplitude_rad", amp.copy())
         object.__setattr__(self, "phase_lag_rad", lag)
         object.__setattr__(self, "amplitude_sd_rad", spreads[0])
@@ -72,9 +83,20 @@ class Target:
     def desired_angles(self, time: np.ndarray, frequency: float | None = None) -> np.ndarray:
         """theta_j(t) = A_j sin(2 pi f t - Phi_j) (rad), shape (len(time), n_joints); ``f``
         defaults to the target's frequency. Lags stay in rad at any frequency, as the thesis
-        rescaled its data to 1 Hz by keeping phases and amplitudes."""
+        rescaled its data to 1 Hz by keeping phases and amplitudes. A target with a
+        ``waveform`` (one cycle, sample k of K at phase k/K) repeats it instead."""
         f = self.frequency if frequency is None else frequency
-        arg = 2 * np.pi * f * np.asarray(time, dtype=float)[:, None]
+        time = np.asarray(time, dtype=float)
+        if self.waveform is not None:
+            k = self.waveform.shape[0]
+            grid = np.arange(k) / k
+            phase = np.mod(f * time, 1.0)
+            columns = [
+                np.interp(phase, grid, self.waveform[:, j], period=1.0)
+                for j in range(self.n_joints)
+            ]
+            return np.stack(columns, axis=1)
+        arg = 2 * np.pi * f * time[:, None]
         return self.amplitude_rad * np.sin(arg - self.cumulative_phase_rad)
 
 

@@ -12,6 +12,7 @@ from salamuscle.engine.batch import (
     rollout,
 )
 from salamuscle.engine.dynamics import (
+    BLOCK,
     LINK_COLUMNS,
     accelerations,
     energy_momentum,
@@ -19,6 +20,7 @@ from salamuscle.engine.dynamics import (
 )
 
 __all__ = [
+    "BLOCK",
     "INTEGRATOR_EULER",
     "INTEGRATOR_EXTRAPOLATED",
     "LINK_COLUMNS",

@@ -133,8 +133,17 @@ CAPTIONS = {
 }
 
 
-def write_swim_report(setup, result, reference, figures: dict, movies: list[Path], path: Path):
-    """Write the report of one swim (`salamuscle.swim.run_swim` calls it)."""
+def write_swim_report(
+    setup,
+    result,
+    reference,
+    figures: dict,
+    movies: list[Path],
+    path: Path,
+    extra_sections: list[Section] = (),
+):
+    """Write the report of one swim (`salamuscle.swim.run_swim` calls it);
+    ``extra_sections`` follow the first."""
     p = setup.params
     run = Section(
         "Run",
@@ -160,7 +169,7 @@ def write_swim_report(setup, result, reference, figures: dict, movies: list[Path
         tables=[muscle_table(result)],
         figures=[Figure(figures[k], CAPTIONS[k]) for k in ("timing", "working_zone", "energy")],
     )
-    sections = [run, kinematics, muscles]
+    sections = [run, *extra_sections, kinematics, muscles]
     gifs = [m for m in movies if m.suffix == ".gif"]
     if gifs:
         sections.append(

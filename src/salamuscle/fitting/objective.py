@@ -1,0 +1,110 @@
+"""The fitness of a whole swarm (MODEL.md section 6): one engine call simulates every
+particle; the thesis' fitness is 1/error, its first attempt distance/(error x energy)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from salamuscle import analysis, validation
+from salamuscle.emg import ReconstructedEMG
+from salamuscle.errors import InputError
+from salamuscle.fitting.spaces import ParameterSpace
+from salamuscle.morphology import Robot
+from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.target import Target
+from salamuscle.water import Water
+
+FITNESS = ("inverse-error", "distance-per-error-energy")
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Per particle (P,): ``fitness`` (higher is better, 0 for a set that blew up),
+    ``error`` (MODEL.md section 6; inf for a blown-up set), ``distance_bl`` over the
+    window and ``energy_j``, the metabolic energy of all muscles over the run (NaN when the
+    fitness does not need it)."""
+
+    fitness: np.ndarray
+    error: np.ndarray
+    distance_bl: np.ndarray
+    energy_j: np.ndarray
+
+
+@dataclass(frozen=True)
+class Objective:
+    """What a particle is scored on: ``robot`` swimming ``duration`` s on the reconstructed
+    EMG at the space's frequency, steps of ``dt`` s with ``integrator``, measured after
+    ``transient`` s against ``target``."""
+
+    robot: Robot
+    space: ParameterSpace
+    target: Target
+    duration: float = 10.0
+    transient: float = analysis.DEFAULT_TRANSIENT
+    dt: float = 4e-3
+    integrator: str = "euler"
+    fitness: str = "inverse-error"
+    water: Water = field(default_factory=Water)
+
+    def __post_init__(self) -> None:
+        if self.fitness not in FITNESS:
+            raise InputError(f"fitness must be one of {', '.join(FITNESS)}, got {self.fitness!r}.")
+        validation.positive("duration", self.duration, " s")
+        validation.at_least("transient", self.transient, 0.0, " s")
+        if self.duration - self.transient < 1.0 / self.frequency - 1e-9:
+            raise InputError(
+                f"the duration ({self.duration:g} s) must exceed the {self.transient:g} s "
+                f"transient by at least one cycle ({1 / self.frequency:g} s)."
+            )
+        if self.space.n_joints != self.robot.n_joints:
+            raise InputError(
+                f"the space is for {self.space.n_joints} joints, the robot has "
+                f"{self.robot.n_joints}."
+            )
+        if self.target.n_joints != self.robot.n_joints:
+            raise InputError(
+                f"the target has {self.target.n_joints} joints, the robot {self.robot.n_joints}."
+            )
+
+    @property
+    def frequency(self) -> float:
+        return self.space.frequency
+
+    def simulate(self, params: MuscleParameters, **options):
+        """The trajectory every evaluation rests on (options pass to `simulate`)."""
+        emg = ReconstructedEMG.for_robot(self.robot, frequency=self.frequency)
+        settings = {
+            "dt": self.dt,
+            "integrator": self.integrator,
+            "water": self.water,
+            "record_muscles": False,
+            "energy_model": "umberger2010" if self.fitness != "inverse-error" else None,
+        } | options
+        return simulate(self.robot, params, emg, self.duration, **settings)
+
+    def evaluate(self, unit: np.ndarray) -> Evaluation:
+        """Score the unit-box points (P, D) in one engine call."""
+        traj = self.simulate(self.space.decode(unit))
+        return self.score(traj)
+
+    def score(self, traj) -> Evaluation:
+        """The evaluation of a simulated batch."""
+        window = analysis.analysis_window(traj.time, self.frequency, self.transient)
+        angles = traj.actuated_angles[:, window]
+        error = analysis.kinematic_error(angles, traj.time[window], self.target, self.frequency)
+        error = np.where(traj.ok, error, np.inf)
+        centroid = traj.points[:, window].mean(axis=2)
+        distance = np.linalg.norm(centroid[:, -1] - centroid[:, 0], axis=-1)
+        distance = np.where(traj.ok, distance / self.robot.reference_length, 0.0)
+        error = np.maximum(error, 1e-12)  # a perfect match scores high, not infinite
+        energy = np.full(error.shape, np.nan)
+        if self.fitness == "inverse-error":
+            fitness = 1.0 / error
+        else:
+            energy = traj.energy.sum(axis=(1, 2))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                fitness = distance / (error * energy)
+        fitness = np.where(traj.ok & np.isfinite(fitness), fitness, 0.0)
+        return Evaluation(fitness, error, distance, energy)

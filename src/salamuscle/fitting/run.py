@@ -1,0 +1,240 @@
+"""A fitting run: its configuration, and the loop ask -> evaluate -> tell -> store.
+
+Every iteration is stored with the optimiser's checkpoint before the next starts, so a run
+stopped (Ctrl-C, after the current iteration) or killed (at any moment) resumes from its
+last stored iteration and ends exactly where an uninterrupted run with the same seed ends:
+the optimisers' state includes their random generators, and the engine is deterministic.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import numpy as np
+
+from salamuscle import __version__, analysis, morphology
+from salamuscle.errors import InputError
+from salamuscle.fitting.executors import LocalExecutor
+from salamuscle.fitting.objective import FITNESS, Objective
+from salamuscle.fitting.optimizers import KINDS as OPTIMIZERS
+from salamuscle.fitting.optimizers import make_optimizer, restore
+from salamuscle.fitting.spaces import ParameterSpace, load_space
+from salamuscle.fitting.store import RunStore
+from salamuscle.simulate import INTEGRATORS, MuscleParameters
+from salamuscle.target import Target, target_from_csv, thesis_target
+
+# The search step: first-order at 4 ms ranks fitness like the 0.1 ms reference (Spearman
+# 0.995 over 40 Full-box sets, docs/engine.md) at 5-7 times the speed of the default step.
+SEARCH_DT = 4e-3
+SEARCH_INTEGRATOR = "euler"
+
+
+@dataclass(frozen=True)
+class FitConfig:
+    """Everything that defines a run; stored with it as JSON. ``robot`` is a preset name or
+    a robot TOML path, ``space`` a thesis space name or a space TOML path, ``target`` a
+    target CSV path (None: thesis table 2.1). ``optimizer_options`` pass to the optimiser
+    (PSO: topology, inertia, cognitive, social, max_velocity; CMA-ES: sigma0)."""
+
+    robot: str = "salamander"
+    tail: bool = True
+    space: str = "full"
+    frequency: float = 1.0
+    population: int = 200
+    iterations: int = 200
+    optimizer: str = "pso"
+    seed: int = 0
+    duration: float = 10.0
+    transient: float = analysis.DEFAULT_TRANSIENT
+    dt: float = SEARCH_DT
+    integrator: str = SEARCH_INTEGRATOR
+    fitness: str = "inverse-error"
+    target: str | None = None
+    optimizer_options: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.optimizer not in OPTIMIZERS:
+            raise InputError(
+                f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}."
+            )
+        if self.fitness not in FITNESS:
+            raise InputError(f"fitness must be one of {', '.join(FITNESS)}, got {self.fitness!r}.")
+        if self.integrator not in INTEGRATORS:
+            raise InputError(
+                f"integrator must be one of {', '.join(INTEGRATORS)}, got {self.integrator!r}."
+            )
+        for name in ("population", "iterations"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise InputError(f"{name} must be a whole number >= 1, got {value!r}.")
+        if self.population < 2:
+            raise InputError(f"population must be at least 2, got {self.population}.")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}.")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> FitConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise InputError(
+                f"unknown run setting {unknown[0]!r}; allowed: {', '.join(sorted(known))}."
+            )
+        return cls(**data)
+
+    def build(self) -> tuple[ParameterSpace, Objective]:
+        """The space and objective this configuration describes (files are read here)."""
+        robot = morphology.load_robot(self.robot, self.tail)
+        space = load_space(self.space, robot, self.frequency)
+        target: Target = (
+            target_from_csv(self.target, self.frequency) if self.target else thesis_target()
+        )
+        objective = Objective(
+            robot,
+            space,
+            target,
+            duration=self.duration,
+            transient=self.transient,
+            dt=self.dt,
+            integrator=self.integrator,
+            fitness=self.fitness,
+        )
+        return space, objective
+
+
+@dataclass(frozen=True)
+class IterationReport:
+    """What the loop tells its progress callback after each iteration."""
+
+    iteration: int  # 1-based
+    iterations: int
+    best_fitness: float
+    mean_fitness: float
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class FitResult:
+    """How a call to `run_fit` ended: ``status`` done or stopped, the best parameters."""
+
+    name: str
+    status: str
+    iterations_done: int
+    best_fitness: float
+    best_unit: np.ndarray
+    best_params: MuscleParameters
+
+
+def _params_dict(params: MuscleParameters) -> dict:
+    return {
+        "f_max": params.f_max[0].tolist(),
+        "l_opt": params.l_opt[0].tolist(),
+        "r": params.r[0].tolist(),
+        "time_lag": float(params.time_lag[0]),
+    }
+
+
+def best_parameters(config: FitConfig, best_unit) -> MuscleParameters:
+    """The physical parameters of a stored unit-box point."""
+    space, _ = config.build()
+    return space.decode(np.asarray(best_unit, dtype=float)[None])
+
+
+def run_fit(
+    config: FitConfig | None,
+    store: RunStore,
+    name: str,
+    *,
+    resume: bool = False,
+    executor=None,
+    progress: Callable[[IterationReport], None] = lambda report: None,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> FitResult:
+    """Run (or, with ``resume``, continue) the run ``name`` in ``store``. A resumed run
+    takes its stored configuration (``config`` is ignored). ``should_stop`` is asked after
+    each stored iteration; when it says yes the run is marked stopped and returns."""
+    executor = LocalExecutor() if executor is None else executor
+    if resume:
+        record = store.run(name)
+        config = FitConfig.from_dict(record.config)
+        if record.status == "done":
+            raise InputError(f"run {name!r} is already done ({record.iterations} iterations).")
+    elif config is None:
+        raise InputError("a new run needs a configuration.")
+    space, objective = config.build()
+    saved = store.checkpoint(name) if resume else None
+    if saved is not None:
+        start, state = saved[0] + 1, saved[1]
+        optimizer = restore(state)
+    else:
+        start = 0
+        optimizer = make_optimizer(  # before the store: bad options leave no trace
+            config.optimizer,
+            space.dimension,
+            config.population,
+            config.seed,
+            **config.optimizer_options,
+        )
+        if not resume:
+            store.create_run(name, config.to_dict(), __version__, config.seed)
+    store.set_status(name, "running")
+    for iteration in range(start, config.iterations):
+        began = time.perf_counter()
+        unit = optimizer.ask()
+        evaluation = executor.evaluate(objective, unit)
+        optimizer.tell(unit, -evaluation.fitness)
+        best_params = space.decode(optimizer.best_x[None])
+        wall = time.perf_counter() - began
+        store.save_iteration(
+            name,
+            iteration,
+            -optimizer.best_cost,
+            float(np.mean(evaluation.fitness)),
+            optimizer.best_x,
+            _params_dict(best_params),
+            wall,
+            optimizer.checkpoint(),
+        )
+        progress(
+            IterationReport(
+                iteration + 1,
+                config.iterations,
+                -optimizer.best_cost,
+                float(np.mean(evaluation.fitness)),
+                wall,
+            )
+        )
+        if iteration + 1 < config.iterations and should_stop():
+            store.set_status(name, "stopped")
+            return _result(name, "stopped", iteration + 1, optimizer, space)
+    store.set_status(name, "done")
+    return _result(name, "done", config.iterations, optimizer, space)
+
+
+def _result(name, status, done, optimizer, space) -> FitResult:
+    best = np.asarray(optimizer.best_x, dtype=float)
+    return FitResult(name, status, done, -optimizer.best_cost, best, space.decode(best[None]))
+
+
+def export_parameters(store: RunStore, name: str, path: str | Path) -> Path:
+    """Write run ``name``'s best parameters as a `swim --params` file."""
+    from salamuscle.parameter_file import write_parameters
+
+    record = store.run(name)
+    if record.best_unit is None:
+        raise InputError(f"run {name!r} has no finished iteration yet.")
+    config = FitConfig.from_dict(record.config)
+    params = best_parameters(config, record.best_unit)
+    comment = (
+        f"best parameters of run {name} after {record.iterations} iterations "
+        f"(fitness {record.best_fitness:.6g}); robot {config.robot}"
+        f"{'' if config.tail else ' without tail'}, space {config.space}, "
+        f"{config.frequency:g} Hz"
+    )
+    return write_parameters(params, path, comment=comment)

@@ -1,0 +1,250 @@
+"""Parameter spaces (thesis 4.4, MODEL.md section 6): which muscle parameters a fit opens,
+their ranges, and the map between the optimisers' unit box [0, 1]^D and physical values.
+
+Two kinds of space:
+
+- ``per-joint``: F_max, l_opt and r of every joint are open (Full, Full-restrain);
+- ``profile``: l_opt of every joint, plus one F_max and one r that the weight and width
+  profiles (thesis tables 4.3-4.4) scale joint by joint (Profile).
+
+Every space ends with the TimeLag dimension, the stimulation delay in [0, 1/f).
+
+The thesis' ranges are for the salamander robot (segments of 0.095 m, BL 1.105 m). For
+other robots they scale: l_opt by each joint's segment length (0.095 m -> d_j), r by the
+body length (0.0633 BL x 2, the widest half-width times two), F_max stays 0-200 N, and the
+profiles are interpolated at the robot's joint positions (BL) from the salamander robot's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from salamuscle import morphology, reference, tomlfile
+from salamuscle.errors import InputError
+from salamuscle.morphology import Robot
+from salamuscle.simulate import MuscleParameters
+
+F_MAX_RANGE = (0.0, 200.0)  # N
+L_OPT_FULL = (0.724, 1.615)  # x segment length: the middle of the force-length bell
+L_OPT_RESTRAIN = (0.874, 1.526)  # x segment length: its middle third
+R_LOW = 0.001  # m
+R_HIGH_PER_BL = 0.0633 * 2  # the widest half-width per BL, as a diameter
+KINDS = ("per-joint", "profile")
+
+
+@dataclass(frozen=True)
+class ParameterSpace:
+    """A box of muscle parameters for a robot of ``n_joints`` joints at ``frequency`` Hz.
+
+    ``per-joint``: ``f_max``, ``l_opt``, ``r`` are (low, high) arrays of shape (n_joints,).
+    ``profile``: ``l_opt`` per joint as above; ``f_max`` and ``r`` are (low, high) scalars of
+    the profile maxima, scaled joint by joint by ``f_max_profile`` and ``r_profile``
+    (n_joints,). Units: N, m, m; the time lag (s) always spans [0, 1/frequency).
+    """
+
+    name: str
+    kind: str
+    frequency: float
+    f_max: tuple[np.ndarray, np.ndarray]
+    l_opt: tuple[np.ndarray, np.ndarray]
+    r: tuple[np.ndarray, np.ndarray]
+    f_max_profile: np.ndarray | None = None
+    r_profile: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise InputError(f"space kind must be one of {', '.join(KINDS)}, got {self.kind!r}.")
+        if not self.frequency > 0:
+            raise InputError(f"frequency must be > 0 Hz, got {self.frequency!r}.")
+        for label, (low, high) in (("f_max", self.f_max), ("l_opt", self.l_opt), ("r", self.r)):
+            low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+            if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))):
+                raise InputError(f"space {self.name!r}: the {label} range must be finite.")
+            if np.any(low > high) or np.any(low < 0):
+                raise InputError(
+                    f"space {self.name!r}: the {label} range must satisfy 0 <= low <= high, "
+                    f"got {low.tolist()} to {high.tolist()}."
+                )
+        if np.any(np.asarray(self.l_opt[0]) <= 0):
+            raise InputError(f"space {self.name!r}: l_opt must stay above 0 m.")
+        if self.kind == "profile" and (self.f_max_profile is None or self.r_profile is None):
+            raise InputError(f"space {self.name!r}: a profile space needs both profiles.")
+
+    @property
+    def n_joints(self) -> int:
+        return np.asarray(self.l_opt[0]).size
+
+    @property
+    def names(self) -> list[str]:
+        """One name per dimension, e.g. ``f_max[1]``, ``l_opt[8]``, ``time_lag``."""
+        joints = range(1, self.n_joints + 1)
+        if self.kind == "per-joint":
+            names = [f"{p}[{j}]" for p in ("f_max", "l_opt", "r") for j in joints]
+        else:
+            names = [f"l_opt[{j}]" for j in joints] + ["f_max_profile", "r_profile"]
+        return [*names, "time_lag"]
+
+    @property
+    def dimension(self) -> int:
+        return len(self.names)
+
+    @property
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Lower and upper physical bound of every dimension (D,)."""
+        n = self.n_joints
+
+        def arr(v):
+            return np.broadcast_to(np.asarray(v, dtype=float), (n,))
+
+        if self.kind == "per-joint":
+            parts = [self.f_max, self.l_opt, self.r]
+            low = np.concatenate([arr(p[0]) for p in parts])
+            high = np.concatenate([arr(p[1]) for p in parts])
+        else:
+            low = np.concatenate([arr(self.l_opt[0]), [self.f_max[0], self.r[0]]])
+            high = np.concatenate([arr(self.l_opt[1]), [self.f_max[1], self.r[1]]])
+        return np.append(low, 0.0), np.append(high, 1.0 / self.frequency)
+
+    def to_physical(self, unit: np.ndarray) -> np.ndarray:
+        """Unit-box points (P, D) to physical values (P, D); the time lag wraps into
+        [0, 1/f), so the unit box's upper face is the same as its lower."""
+        unit = np.atleast_2d(np.asarray(unit, dtype=float))
+        if unit.shape[-1] != self.dimension:
+            raise InputError(
+                f"space {self.name!r} has {self.dimension} dimensions, got points of "
+                f"{unit.shape[-1]}."
+            )
+        if np.any(~np.isfinite(unit)) or np.any((unit < 0) | (unit > 1)):
+            raise InputError("unit-box points must lie in [0, 1].")
+        low, high = self.bounds
+        phys = low + unit * (high - low)
+        phys[:, -1] = np.mod(phys[:, -1], 1.0 / self.frequency)
+        return phys
+
+    def decode(self, unit: np.ndarray) -> MuscleParameters:
+        """Unit-box points (P, D) to P sets of muscle parameters."""
+        phys = self.to_physical(unit)
+        n = self.n_joints
+        if self.kind == "per-joint":
+            f_max, l_opt, r = phys[:, :n], phys[:, n : 2 * n], phys[:, 2 * n : 3 * n]
+        else:
+            l_opt = phys[:, :n]
+            f_max = phys[:, n : n + 1] * self.f_max_profile
+            r = phys[:, n + 1 : n + 2] * self.r_profile
+        return MuscleParameters(f_max, l_opt, r, phys[:, -1])
+
+
+def _profile_at(robot: Robot, profile: np.ndarray) -> np.ndarray:
+    """A salamander-robot joint profile at ``robot``'s joint positions (BL)."""
+    salamander = morphology.preset("salamander").joint_positions_bl
+    if robot.n_joints == salamander.size and np.allclose(robot.joint_positions_bl, salamander):
+        return np.asarray(profile, dtype=float).copy()
+    return np.interp(robot.joint_positions_bl, salamander, profile)
+
+
+def thesis_space(name: str, robot: Robot, frequency: float = 1.0) -> ParameterSpace:
+    """One of the thesis' spaces, ``full``, ``full-restrain`` or ``profile`` (any case), for
+    ``robot`` at ``frequency`` Hz."""
+    key = name.lower()
+    d = robot.segment_lengths
+    r = (R_LOW, R_HIGH_PER_BL * robot.reference_length)
+    n = robot.n_joints
+    full_l = (L_OPT_FULL[0] * d, L_OPT_FULL[1] * d)
+    if key == "full":
+        return ParameterSpace(
+            "Full", "per-joint", frequency, _per_joint(F_MAX_RANGE, n), full_l, _per_joint(r, n)
+        )
+    if key == "full-restrain":
+        restrain = (L_OPT_RESTRAIN[0] * d, L_OPT_RESTRAIN[1] * d)
+        return ParameterSpace(
+            "Full-restrain",
+            "per-joint",
+            frequency,
+            _per_joint(F_MAX_RANGE, n),
+            restrain,
+            _per_joint(r, n),
+        )
+    if key == "profile":
+        return ParameterSpace(
+            "Profile",
+            "profile",
+            frequency,
+            F_MAX_RANGE,
+            full_l,
+            r,
+            _profile_at(robot, reference.weight_profile().value),
+            _profile_at(robot, reference.width_profile().value),
+        )
+    raise InputError(
+        f"unknown parameter space {name!r}; choose full, full-restrain, profile or a .toml file."
+    )
+
+
+def _per_joint(pair, n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.full(n, float(pair[0])), np.full(n, float(pair[1]))
+
+
+_SPACE_KEYS = {"name", "kind", "f_max", "l_opt", "r", "f_max_profile", "r_profile"}
+
+
+def space_from_toml(path: str | Path, robot: Robot, frequency: float = 1.0) -> ParameterSpace:
+    """A user-defined space (docs/formats.md): ``kind`` per-joint or profile, and for each
+    of ``f_max``, ``l_opt``, ``r`` either one ``[low, high]`` for every joint or one pair
+    per joint (profile spaces: one pair for ``f_max`` and ``r``, the profile maxima, and
+    optional ``f_max_profile``/``r_profile`` lists; default the thesis' profiles)."""
+    where = str(path)
+    data = tomlfile.load(path)
+    tomlfile.check_keys(where, data, _SPACE_KEYS, {"kind", "f_max", "l_opt", "r"})
+    kind = data["kind"]
+    if kind not in KINDS:
+        raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}.")
+    n = robot.n_joints
+
+    def pairs(key: str, per_joint: bool) -> tuple[np.ndarray, np.ndarray]:
+        value = data[key]
+        if isinstance(value, list) and len(value) == 2 and not isinstance(value[0], list):
+            low, high = (tomlfile.number(where, key, v) for v in value)
+            return (np.full(n, low), np.full(n, high)) if per_joint else (low, high)
+        if per_joint and isinstance(value, list) and all(isinstance(v, list) for v in value):
+            if len(value) != n:
+                raise InputError(f"{where}: {key} needs {n} [low, high] pairs, got {len(value)}.")
+            rows = [tomlfile.numbers(where, key, v, 2) for v in value]
+            return np.array([lo for lo, _ in rows]), np.array([hi for _, hi in rows])
+        shape = "[low, high] or one [low, high] per joint" if per_joint else "[low, high]"
+        raise InputError(f"{where}: {key} must be {shape}, got {value!r}.")
+
+    per_joint = kind == "per-joint"
+    profiles = {}
+    if not per_joint:
+        for key, default in (
+            ("f_max_profile", reference.weight_profile().value),
+            ("r_profile", reference.width_profile().value),
+        ):
+            given = data.get(key)
+            profiles[key] = (
+                np.array(tomlfile.numbers(where, key, given, n))
+                if given is not None
+                else _profile_at(robot, default)
+            )
+    elif "f_max_profile" in data or "r_profile" in data:
+        raise InputError(f"{where}: profiles belong to a profile space, not a per-joint one.")
+    return ParameterSpace(
+        str(data.get("name", Path(path).stem)),
+        kind,
+        frequency,
+        pairs("f_max", per_joint),
+        pairs("l_opt", True),
+        pairs("r", per_joint),
+        profiles.get("f_max_profile"),
+        profiles.get("r_profile"),
+    )
+
+
+def load_space(spec: str, robot: Robot, frequency: float = 1.0) -> ParameterSpace:
+    """A thesis space by name, or a TOML file when ``spec`` ends in ``.toml``."""
+    if spec.endswith(".toml"):
+        return space_from_toml(spec, robot, frequency)
+    return thesis_space(spec, robot, frequency)

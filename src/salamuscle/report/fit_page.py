@@ -1,0 +1,183 @@
+"""Reports of fitting runs: each run's page (the swim report of its best parameters, with
+its fitness history and parameter convergence) and an index over all runs, the thesis'
+"Appendix: All Optimization"."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+from salamuscle import __version__
+from salamuscle.errors import InputError
+from salamuscle.report.curves import save_figure
+from salamuscle.report.html import Figure, Section, Table, write_page
+
+
+def fitness_history_figure(history, path: Path) -> Path:
+    """Best and mean fitness of the swarm per iteration."""
+    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    ax.plot(history.iteration + 1, history.best_fitness, color="tab:blue", label="best")
+    ax.plot(history.iteration + 1, history.mean_fitness, color="tab:grey", label="swarm mean")
+    ax.set(xlabel="iteration", ylabel="fitness", title="Fitness history")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return save_figure(fig, path)
+
+
+def convergence_figure(history, names: list[str], path: Path) -> Path:
+    """The best particle's position in the unit box per iteration, one line per parameter
+    (0 and 1 are the bounds of its range)."""
+    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    cmap = matplotlib.colormaps["viridis"]
+    d = history.best_unit.shape[1]
+    for k in range(d):
+        ax.plot(
+            history.iteration + 1,
+            history.best_unit[:, k],
+            color=cmap(k / max(1, d - 1)),
+            lw=1,
+            label=names[k] if d <= 12 else None,
+        )
+    ax.set(
+        xlabel="iteration",
+        ylabel="position in its range (0 = low, 1 = high)",
+        ylim=(-0.02, 1.02),
+        title="Parameter convergence of the best particle",
+    )
+    if d <= 12:
+        ax.legend(fontsize="x-small", ncol=3)
+    ax.grid(alpha=0.3)
+    return save_figure(fig, path)
+
+
+def fit_section(record, history, names: list[str], figure_dir: Path) -> Section:
+    """The run's settings, best fitness and the two figures."""
+    config = record.config
+    settings = Table(
+        f"Run {record.name} ({record.status}, {record.iterations} of "
+        f"{config['iterations']} iterations)",
+        ["setting", "value"],
+        [[k, json.dumps(v) if isinstance(v, dict) else v] for k, v in sorted(config.items())]
+        + [["salamuscle version", record.version], ["best fitness", record.best_fitness]],
+    )
+    return Section(
+        "Optimisation",
+        notes=[
+            "The search simulated at the run's step and integrator; the rest of this page "
+            "re-simulates the best parameters at the default step."
+        ],
+        tables=[settings],
+        figures=[
+            Figure(
+                fitness_history_figure(history, figure_dir / "fitness_history.png"),
+                "Best and mean fitness per iteration.",
+            ),
+            Figure(
+                convergence_figure(history, names, figure_dir / "parameter_convergence.png"),
+                "Where the best particle sits in each parameter's range.",
+            ),
+        ],
+    )
+
+
+def write_index(rows: list[dict], path: Path) -> Path:
+    """The index page over runs: one row per run with a link to its report. Each row has
+    name, robot, space, optimizer, iterations, best fitness, error, speed, slip, froude."""
+    table = Table(
+        "Runs",
+        [
+            "run",
+            "robot",
+            "space",
+            "Hz",
+            "optimizer",
+            "iterations",
+            "best fitness (search)",
+            "error",
+            "U (BL/s)",
+            "U/V",
+            "Froude eff.",
+        ],
+        [
+            [
+                r["name"],
+                r["robot"],
+                r["space"],
+                r["frequency"],
+                r["optimizer"],
+                r["iterations"],
+                r["best_fitness"],
+                r["error"],
+                r["speed"],
+                r["slip"],
+                r["froude"],
+            ]
+            for r in rows
+        ],
+    )
+    links = [(r["name"], f"{r['name']}/report.html") for r in rows]
+    section = Section(
+        "All optimisations",
+        notes=[
+            "Error, speeds and efficiencies come from re-simulating each run's best "
+            "parameters at the default step (docs/fitting.md)."
+        ],
+        tables=[table],
+        links=links,
+    )
+    return write_page(path, "Appendix: all optimisations", [section], f"salamuscle {__version__}")
+
+
+def index_row(record, metrics: dict) -> dict:
+    config = record.config
+    return {
+        "name": record.name,
+        "robot": config["robot"] + ("" if config["tail"] else " (no tail)"),
+        "space": config["space"],
+        "frequency": float(config["frequency"]),
+        "optimizer": config["optimizer"],
+        "iterations": record.iterations,
+        "best_fitness": record.best_fitness,
+        "error": metrics.get("error"),
+        "speed": metrics.get("speed_bl_per_s"),
+        "slip": metrics.get("efficiency"),
+        "froude": metrics.get("froude_efficiency"),
+    }
+
+
+def write_run_reports(store, names: list[str], out: Path, progress=lambda text: None) -> Path:
+    """Write ``out/<name>/`` (the swim results and report of each run's best parameters,
+    re-simulated at the default step, with the run's history) for every name, and
+    ``out/index.html`` over them. Returns the index path."""
+    from salamuscle.fitting.run import FitConfig, best_parameters
+    from salamuscle.swim import prepare_swim, run_swim
+
+    records = [store.run(name) for name in names]  # unknown names fail before any work
+    for record in records:
+        if record.best_unit is None:
+            raise InputError(f"run {record.name!r} has no finished iteration to report.")
+    rows = []
+    for record in records:
+        progress(f"{record.name}: simulating the best parameters")
+        config = FitConfig.from_dict(record.config)
+        space, objective = config.build()
+        params = best_parameters(config, record.best_unit)
+        run_dir = out / record.name
+        section = fit_section(record, store.history(record.name), space.names, run_dir / "figures")
+        setup = prepare_swim(
+            objective.robot,
+            params,
+            config.frequency,
+            config.duration,
+            water=objective.water,
+            target=objective.target,
+            transient=config.transient,
+        )
+        result = run_swim(setup, run_dir, overwrite=True, extra_sections=(section,))
+        rows.append(index_row(record, result.result.metrics()))
+    return write_index(rows, out / "index.html")
