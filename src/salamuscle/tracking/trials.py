@@ -1,0 +1,234 @@
+"""Across trials (thesis 2.2, appendix A.1 and A.5): the trial sheet, the correlation of
+frequency with speed, amplitude and phase lag, and the median kinematics at 1 Hz.
+
+Rescaling to 1 Hz keeps amplitudes and phase lags (rad, or fractions of a cycle): the
+thesis found them uncorrelated with frequency, and the animals speed up by beating faster.
+Speeds become stride lengths (L per cycle).
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.stats import pearsonr
+
+from salamuscle.errors import InputError
+from salamuscle.target import Target
+from salamuscle.tracking.trial import TrialKinematics
+
+SHEET_COLUMNS = (
+    "video",
+    "kind",
+    "animal",
+    "start_frame",
+    "step_frame",
+    "end_frame",
+    "cycles",
+    "top",
+    "side",
+    "comments",
+    "tracks",
+)
+OPTIONAL_COLUMNS = ("fps", "format")
+
+
+@dataclass(frozen=True)
+class TrialEntry:
+    """One row of the trial sheet. ``rejected`` holds the reason a trial is left out
+    (None when it is analysed); frames are video frame numbers, None where blank."""
+
+    video: str
+    kind: str
+    animal: str
+    start_frame: int | None
+    step_frame: int | None
+    end_frame: int | None
+    cycles: str
+    top: str
+    side: str
+    comments: str
+    tracks: Path | None
+    fps: float | None
+    format: str | None
+    rejected: str | None
+
+
+def _int_cell(path, line, name, cell):
+    if not cell:
+        return None
+    try:
+        value = int(cell)
+    except ValueError:
+        raise InputError(f"{path}, line {line}: {name} is {cell!r}, not a whole number.") from None
+    if value < 0:
+        raise InputError(f"{path}, line {line}: {name} must be >= 0, got {value}.")
+    return value
+
+
+def read_trial_sheet(path: str | Path) -> list[TrialEntry]:
+    """The trial sheet (CSV, columns as appendix A.1 plus ``tracks``, the tracks file
+    relative to the sheet, and optionally ``fps`` and ``format``). A trial is rejected, and
+    kept with its reason, when its frames are blank, a view is not marked OK, or it has no
+    tracks file."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot read the trial sheet {path}: {exc.strerror}.") from None
+    rows = list(csv.reader(line for line in text.splitlines() if line.strip()))
+    if not rows:
+        raise InputError(f"the trial sheet {path} is empty.")
+    header = [h.strip() for h in rows[0]]
+    missing = [c for c in SHEET_COLUMNS if c not in header]
+    if missing:
+        raise InputError(f"the trial sheet {path} lacks the column(s) {', '.join(missing)}.")
+    unknown = [c for c in header if c not in SHEET_COLUMNS + OPTIONAL_COLUMNS]
+    if unknown:
+        raise InputError(f"the trial sheet {path} has unknown column(s) {', '.join(unknown)}.")
+    entries, seen = [], set()
+    for line, row in enumerate(rows[1:], start=2):
+        if len(row) != len(header):
+            raise InputError(
+                f"{path}, line {line}: {len(row)} cells where the header has {len(header)}."
+            )
+        cell = dict(zip(header, (c.strip() for c in row), strict=True))
+        video = cell["video"]
+        if not video:
+            raise InputError(f"{path}, line {line}: the video is blank.")
+        if video in seen:
+            raise InputError(f"{path}, line {line}: video {video} appears twice.")
+        seen.add(video)
+        start, step, end = (
+            _int_cell(path, line, k, cell[k]) for k in ("start_frame", "step_frame", "end_frame")
+        )
+        fps = None
+        if cell.get("fps"):
+            try:
+                fps = float(cell["fps"])
+            except ValueError:
+                raise InputError(f"{path}, line {line}: fps is {cell['fps']!r}.") from None
+            if not fps > 0:
+                raise InputError(f"{path}, line {line}: fps must be > 0, got {fps:g}.")
+        reason = None
+        if start is None or end is None or step is None:
+            reason = "not tracked (blank frames)"
+        elif end <= start or step < 1:
+            raise InputError(
+                f"{path}, line {line}: frames must run from start to a later end by a step "
+                f">= 1, got {start}, {step}, {end}."
+            )
+        elif cell["top"].upper() != "OK" or cell["side"].upper() != "OK":
+            view = "top" if cell["top"].upper() != "OK" else "side"
+            reason = f"{view} view marked {cell[view]!r}, not OK"
+        elif not cell["tracks"]:
+            reason = "no tracks file"
+        entries.append(
+            TrialEntry(
+                video,
+                cell["kind"],
+                cell["animal"],
+                start,
+                step,
+                end,
+                cell["cycles"],
+                cell["top"],
+                cell["side"],
+                cell["comments"],
+                path.parent / cell["tracks"] if cell["tracks"] else None,
+                fps,
+                cell.get("format") or None,
+                reason,
+            )
+        )
+    if not entries:
+        raise InputError(f"the trial sheet {path} lists no trials.")
+    return entries
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """Pearson R and two-sided p of frequency against one quantity over the trials."""
+
+    quantity: str
+    r: float
+    p: float
+    n: int
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Medians and standard deviations over the trials, per joint (amplitudes (8,), lags
+    (7,)), at 1 Hz; the correlations with frequency (appendix A.5); the stride (L per
+    cycle); the amplitude ratio of the animal's segmentation to the robot's (the slopes of
+    amplitude against body position, thesis fig 3.22)."""
+
+    amplitude_median: np.ndarray
+    amplitude_sd: np.ndarray
+    lag_median: np.ndarray
+    lag_sd: np.ndarray
+    stride_median_l: float
+    frequency_median_hz: float
+    correlations: list[Correlation]
+    segmentation_ratio: float
+    n_trials: int
+
+    def target(self, source: str) -> Target:
+        """The 1 Hz target the fitting reads (median, with the spreads)."""
+        return Target(
+            self.amplitude_median,
+            np.concatenate([[np.nan], self.lag_median]),
+            self.amplitude_sd,
+            np.concatenate([[np.nan], self.lag_sd]),
+            1.0,
+            source,
+        )
+
+
+def _slope(x: np.ndarray, y: np.ndarray) -> float:
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def summarise(trials: list[TrialKinematics]) -> Summary:
+    """Statistics over the analysed trials (at least one)."""
+    if not trials:
+        raise InputError("no trial could be analysed; there is nothing to summarise.")
+    amp = np.array([t.amplitude_rad for t in trials])
+    lag = np.array([t.phase_lag_rad for t in trials])
+    freq = np.array([t.frequency_hz for t in trials])
+    speed = np.array([t.speed_l_per_s for t in trials])
+    correlations = []
+    for quantity, values in (
+        ("speed (L/s)", speed),
+        ("median amplitude (rad)", np.median(amp, axis=1)),
+        ("median phase lag (rad)", np.median(lag, axis=1)),
+    ):
+        if len(trials) >= 3 and np.ptp(freq) > 0 and np.ptp(values) > 0:
+            result = pearsonr(freq, values)
+            correlations.append(
+                Correlation(quantity, float(result.statistic), float(result.pvalue), len(trials))
+            )
+        else:
+            correlations.append(Correlation(quantity, np.nan, np.nan, len(trials)))
+    # Both segmentations' amplitudes over the trunk (0 to 1 L), fitted by straight lines.
+    robot_x = trials[0].robot_positions_l
+    trunk = robot_x <= 1.0 + 1e-9
+    robot_amp = np.median(amp, axis=0)
+    animal_amp = np.median([t.animal_amplitude_rad for t in trials], axis=0)
+    ratio = _slope(trials[0].animal_positions_l, animal_amp) / _slope(
+        robot_x[trunk], robot_amp[trunk]
+    )
+    ddof = 1 if len(trials) > 1 else 0
+    return Summary(
+        amplitude_median=np.median(amp, axis=0),
+        amplitude_sd=np.std(amp, axis=0, ddof=ddof),
+        lag_median=np.median(lag, axis=0),
+        lag_sd=np.std(lag, axis=0, ddof=ddof),
+        stride_median_l=float(np.median(speed / freq)),
+        frequency_median_hz=float(np.median(freq)),
+        correlations=correlations,
+        segmentation_ratio=float(ratio),
+        n_trials=len(trials),
+    )

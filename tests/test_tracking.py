@@ -1,0 +1,239 @@
+"""The tracking pipeline: segmentation, gaps, the trial sheet, and recovery of known
+kinematics from synthetic X-ray tracks seen through a known camera."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from salamuscle.errors import InputError
+from salamuscle.target import target_from_csv
+from salamuscle.tracking import segmentation, signals, synthetic, trials
+from salamuscle.tracking.pipeline import run_kinematics
+
+TRUTH = synthetic.SyntheticSwim()
+
+
+def _chain(angles, d=1.0, head=1.2, extra=4, per_link=3):
+    """A straight-link body along -x with the given joint angles (rad), as spine points."""
+    heading = np.concatenate([[0.0], -np.cumsum(np.concatenate([angles, np.zeros(extra)]))])
+    forward = np.stack([np.cos(heading), np.sin(heading)], axis=1)
+    joints = np.vstack([[0.0, 0.0], -np.cumsum(d * forward[1:], axis=0)])
+    f = np.arange(per_link) / per_link
+    spine = joints[:-1, None] + f[None, :, None] * (joints[1:, None] - joints[:-1, None])
+    spine = np.vstack([spine.reshape(-1, 2), joints[-1:]])
+    mid = 0.5 * (joints[4] + joints[5])
+    left = np.array([-forward[5, 1], forward[5, 0]])
+    return head * forward[0], spine, mid + 0.3 * left, mid - 0.3 * left
+
+
+@pytest.mark.parametrize("curve", ["linear", "cubic"])
+def test_segmentation_of_a_known_chain(curve):
+    angles = np.array([0.1, -0.2, 0.15, 0.3, -0.1, 0.05, 0.2, -0.25])
+    snout, spine, hip_l, hip_r = _chain(angles)
+    points, measured, reference = segmentation.segment_frame(
+        snout, spine, hip_l, hip_r, curve=curve
+    )
+    assert reference == pytest.approx(4.5, rel=1e-3)
+    tolerance = 1e-9 if curve == "linear" else 0.02  # a cubic rounds the corners
+    np.testing.assert_allclose(measured, angles, atol=tolerance)
+    np.testing.assert_allclose(points[0], snout)
+
+
+def test_a_straight_body_has_no_joint_angles_and_16_vertebrae_fit_in_l():
+    snout, spine, hip_l, hip_r = _chain(np.zeros(8))
+    seg = segmentation.segment(snout[None], spine[None], hip_l[None], hip_r[None], 16, 16)
+    np.testing.assert_allclose(seg.angles, 0.0, atol=1e-12)
+    assert seg.segment_length[0] == pytest.approx(4.5 / 16)
+
+
+def test_segmentation_refuses_a_short_spine_and_no_hip_crossing():
+    snout, spine, hip_l, hip_r = _chain(np.zeros(8), extra=0)
+    with pytest.raises(InputError, match="track further down the tail"):
+        segmentation.segment_frame(snout, spine[:20], hip_l, hip_r)
+    with pytest.raises(InputError, match="never crosses"):
+        far = hip_l + np.array([20.0, 0.0])
+        segmentation.segment_frame(snout, spine, far, far + np.array([0.0, 1.0]))
+
+
+def test_gaps_are_filled_or_refused():
+    # A point on a parabola: the cubic through the tracked frames fills it exactly.
+    frames = np.arange(12.0)
+    values = np.stack([frames, 0.1 * frames**2], axis=1)[:, None, :].repeat(2, axis=1)
+    values[3:5, 1] = np.nan
+    values[-2:, 1] = np.nan  # at the end: extrapolated
+    filled, count = signals.fill_gaps(values, ["a", "b"], max_gap=2)
+    np.testing.assert_allclose(filled[:, 1, 1], 0.1 * frames**2, atol=1e-9)
+    assert count == 4
+    values[3:7, 1] = np.nan
+    with pytest.raises(InputError, match="'b' is missing for 4 frames in a row"):
+        signals.fill_gaps(values, ["a", "b"], max_gap=3)
+
+
+def test_trial_sheet_rejects_with_reasons(tmp_path):
+    sheet = tmp_path / "s.csv"
+    header = "video,kind,animal,start_frame,step_frame,end_frame,cycles,top,side,comments,tracks"
+    sheet.write_text(
+        header + "\n28011,swim,1,120,8,440,2,OK,OK,,a.csv\n28013,fall-swim,1,,,,,,,,\n"
+        "28003,swim,1,100,8,300,1,OK,bad,something strange,b.csv\n"
+    )
+    entries = trials.read_trial_sheet(sheet)
+    assert [e.rejected for e in entries] == [
+        None,
+        "not tracked (blank frames)",
+        "side view marked 'bad', not OK",
+    ]
+    assert entries[0].tracks == tmp_path / "a.csv"
+    sheet.write_text(header.replace(",tracks", "") + "\n")
+    with pytest.raises(InputError, match="lacks the column"):
+        trials.read_trial_sheet(sheet)
+    sheet.write_text(header + "\n1,swim,1,x,8,440,2,OK,OK,,a.csv\n")
+    with pytest.raises(InputError, match="line 2: start_frame is 'x'"):
+        trials.read_trial_sheet(sheet)
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("synthetic")
+    # 0.05 px of tracking noise at 25-29 px/cm, 0.02 mm: the (max-min)/2 amplitudes the
+    # thesis uses grow with noise (docs/tracking.md has the table), sine fits do not.
+    return synthetic.write_trials(folder, noise_px=0.05, missing=0.03, seed=1)
+
+
+def test_the_pipeline_recovers_known_kinematics(dataset, tmp_path):
+    result = run_kinematics(
+        dataset["sheet"], dataset["calibration"], dataset["point_map"], tmp_path / "out"
+    )
+    s = result.summary
+    np.testing.assert_allclose(s.amplitude_median, TRUTH.amplitude_rad, rtol=0.05)
+    np.testing.assert_allclose(s.lag_median, TRUTH.phase_lag_rad, atol=0.05)
+    for trial, f in zip(result.trials, (3.0, 4.0, 5.0), strict=True):
+        assert trial.frequency_hz == pytest.approx(f, rel=0.01)
+        stride = TRUTH.speed_cm_per_s / TRUTH.frequency
+        assert trial.speed_cm_per_s == pytest.approx(stride * f, rel=0.05)
+        assert trial.reference_cm == pytest.approx(TRUTH.reference_cm, rel=0.01)
+        assert trial.interpolated > 0  # the missing frames were filled
+    # Speed grows with frequency at a fixed stride: the correlation is clear.
+    assert s.correlations[0].r > 0.99
+    # The animal's 16-vertebra segmentation sees smaller angles (thesis: 0.32; the
+    # segment-length ratio 4.5/16 = 0.28 bounds it for a body bending between joints).
+    assert 0.2 < s.segmentation_ratio < 0.45
+    target = target_from_csv(tmp_path / "out" / "target.csv")
+    np.testing.assert_allclose(target.amplitude_rad, s.amplitude_median, rtol=1e-5)
+    assert np.all(target.amplitude_sd_rad[1:] > 0)
+    table = (tmp_path / "out" / "trials.csv").read_text()
+    assert "rejected: not tracked (blank frames)" in table
+    for name in ("summary.html", "figures/median_amplitude.png", "figures/segmentation.png"):
+        assert (tmp_path / "out" / name).stat().st_size > 1000
+
+
+def test_sine_fit_amplitudes_and_lags_survive_more_noise(tmp_path):
+    data = synthetic.write_trials(tmp_path / "noisy", noise_px=0.2, missing=0.03, seed=2)
+    result = run_kinematics(data["sheet"], data["calibration"], data["point_map"], tmp_path / "o")
+    fitted = np.median([t.fit.amplitude for t in result.trials], axis=0)
+    np.testing.assert_allclose(fitted, TRUTH.amplitude_rad, rtol=0.05)
+    np.testing.assert_allclose(result.summary.lag_median, TRUTH.phase_lag_rad, atol=0.05)
+
+
+def _cli(dataset, out, *extra):
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "salamuscle",
+            "kinematics",
+            str(dataset["sheet"]),
+            "--calibration",
+            str(dataset["calibration"]),
+            "--point-map",
+            str(dataset["point_map"]),
+            "--out",
+            str(out),
+            *extra,
+        ],
+        capture_output=True,
+        text=True,
+    )
+
+
+def test_kinematics_command_writes_a_target_the_fit_reads(dataset, tmp_path):
+    result = _cli(dataset, tmp_path / "k")
+    assert result.returncode == 0, result.stderr
+    assert "trial 3/3" in result.stdout and "left out: not tracked" in result.stdout
+    fit = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "salamuscle",
+            "fit",
+            "--target",
+            str(tmp_path / "k" / "target.csv"),
+            "--population",
+            "8",
+            "--iterations",
+            "1",
+            "--duration",
+            "6",
+            "--store",
+            str(tmp_path / "s.sqlite"),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert fit.returncode == 0, fit.stderr
+
+
+def _broken(dataset, tmp_path, what):
+    """A copy of the data set with one thing wrong."""
+    import shutil
+
+    folder = tmp_path / "broken"
+    shutil.copytree(dataset["sheet"].parent, folder)
+    if what == "header":
+        path = folder / "trial1.csv"
+        path.write_text(path.read_text().replace("frame,view,point,x,y", "frame,camera,point,x,y"))
+    elif what == "point":
+        path = folder / "point_map.csv"
+        path.write_text(path.read_text() + "pt999,spine_50\n")
+    elif what == "gap":
+        path = folder / "trial2.csv"
+        lines = path.read_text().splitlines()
+        hole = [ln for ln in lines[1:] if ",top,pt5," in ln][5:15]
+        path.write_text(
+            "\n".join(ln if ln not in hole else ln.rsplit(",", 2)[0] + ",," for ln in lines) + "\n"
+        )
+    elif what == "short":
+        path = folder / "trials.csv"
+        lines = path.read_text().splitlines()
+        cells = lines[1].split(",")
+        cells[5] = str(int(cells[3]) + 30)  # 30 frames at 250 fps: a third of a cycle
+        lines[1] = ",".join(cells)
+        path.write_text("\n".join(lines) + "\n")
+    elif what == "scale":
+        path = folder / "calibration.toml"
+        path.write_text(
+            path.read_text().replace("near_scale_px_per_cm = 29.0", "near_scale_px_per_cm = -29.0")
+        )
+    return {k: folder / v.name for k, v in dataset.items()}
+
+
+@pytest.mark.parametrize(
+    ("what", "message"),
+    [
+        ("header", "trial1.csv"),
+        ("point", "pt999"),
+        ("gap", "missing for 10 frames in a row"),
+        ("short", "less than one cycle"),
+        ("scale", "[top]: near_scale_px_per_cm must be > 0 px/cm, got -29."),
+    ],
+)
+def test_bad_input_stops_with_one_sentence_and_writes_nothing(dataset, tmp_path, what, message):
+    broken = _broken(dataset, tmp_path, what)
+    out = tmp_path / "out"
+    result = _cli(broken, out)
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert message in result.stderr
+    assert "Traceback" not in result.stderr
+    assert len(result.stderr.strip().splitlines()) == 1
+    assert not out.exists()
