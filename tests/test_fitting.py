@@ -439,3 +439,17 @@ def test_fit_refuses_bad_input(tmp_path, args, message):
     if (tmp_path / "s.sqlite").exists():
         with RunStore(tmp_path / "s.sqlite") as store:
             assert store.names() == []
+
+
+def test_the_force_length_width_reaches_the_engine():
+    space = thesis_space("full", ROBOT)
+    unit = np.full((1, space.dimension), 0.4)
+    scores = [
+        Objective(ROBOT, space, thesis_target(), 3.0, 1.0, w=w).evaluate(unit).error[0]
+        for w in (None, 0.630, 0.35)
+    ]
+    # None is the robot's rescaled w (0.630): the same; a narrower curve swims otherwise.
+    assert scores[0] == pytest.approx(scores[1], rel=1e-3)
+    assert abs(scores[2] - scores[0]) > 1e-3
+    config = FitConfig(w=0.5, **SMALL)
+    assert FitConfig.from_dict(config.to_dict()).build()[1].w == 0.5

@@ -278,6 +278,10 @@ def swim(
             "<head|body|tail>_<normal_drag|tangential_drag|added_mass>.",
         ),
     ] = None,
+    w: Annotated[
+        float | None,
+        typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
+    ] = None,
     animation: Annotated[
         bool, typer.Option("--animation/--no-animation", help="Write the animation.")
     ] = True,
@@ -304,6 +308,7 @@ def swim(
         target_from_csv(target, frequency) if target else None,
         transient,
         animation,
+        w,
     )
     check_output_folder(out, overwrite)
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
@@ -452,6 +457,10 @@ def fit(
         str, typer.Option(help="inverse-error (the thesis') or distance-per-error-energy.")
     ] = "inverse-error",
     topology: Annotated[str, typer.Option(help="PSO neighbourhood: global or ring.")] = "global",
+    w: Annotated[
+        float | None,
+        typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
+    ] = None,
     target: Annotated[
         Path | None, typer.Option(help="Target kinematics CSV (default: thesis table 2.1).")
     ] = None,
@@ -489,6 +498,7 @@ def fit(
             fitness=fitness,
             target=str(target) if target else None,
             optimizer_options={"topology": topology} if optimizer == "pso" else {},
+            w=w,
         )
         config.build()  # every input is checked before the store is touched
         name = name or (

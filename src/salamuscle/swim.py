@@ -41,6 +41,7 @@ class SwimSetup:
     target: Target = field(default_factory=thesis_target)
     transient: float = analysis.DEFAULT_TRANSIENT
     animation: bool = True
+    w: float | None = None
 
     @property
     def frequency(self) -> float:
@@ -57,9 +58,11 @@ def prepare_swim(
     target: Target | None = None,
     transient: float = analysis.DEFAULT_TRANSIENT,
     animation: bool = True,
+    w: float | None = None,
 ) -> SwimSetup:
     """Check every input before anything runs or is written; defaults are the thesis'
-    robot test (F_max 30 N, l_opt 0.090 m, r 0.095 m on every joint, no time lag)."""
+    robot test (F_max 30 N, l_opt 0.090 m, r 0.095 m on every joint, no time lag) and the
+    robot's rescaled force-length width w (thesis eq. 3.4) unless ``w`` is given."""
     params = MuscleParameters.uniform(robot.n_joints) if params is None else params
     if params.n_sets != 1:
         raise InputError(f"a swim takes one parameter set, got {params.n_sets}.")
@@ -96,6 +99,7 @@ def prepare_swim(
         target,
         transient,
         animation,
+        None if w is None else float(validation.positive("w", w)),
     )
 
 
@@ -140,7 +144,13 @@ def run_swim(
     robot, f = setup.robot, setup.frequency
     progress("simulating")
     traj = simulate(
-        robot, setup.params, setup.stimulation, setup.duration, setup.dt, water=setup.water
+        robot,
+        setup.params,
+        setup.stimulation,
+        setup.duration,
+        setup.dt,
+        water=setup.water,
+        w=setup.w,
     )
     if not traj.ok[0]:
         raise InputError("the simulation did not stay finite; try a smaller --dt.")
@@ -230,7 +240,7 @@ def _write_results(
         ),
         "timing": figures.timing_figure(positions, result, fig_dir / "timing.png"),
         "working_zone": figures.working_zone_figure(
-            result, rescaled_w(), fig_dir / "working_zones.png"
+            result, rescaled_w() if setup.w is None else setup.w, fig_dir / "working_zones.png"
         ),
         "energy": figures.energy_figure(result, fig_dir / "energy.png"),
     }
@@ -281,6 +291,7 @@ def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
         "duration_s": setup.duration,
         "dt_s": setup.dt,
         "transient_s": setup.transient,
+        "w": rescaled_w() if setup.w is None else setup.w,
         "target": setup.target.source,
         "parameters": {
             "f_max": p.f_max[0].tolist(),

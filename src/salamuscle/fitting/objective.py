@@ -47,6 +47,7 @@ class Objective:
     integrator: str = "euler"
     fitness: str = "inverse-error"
     water: Water = field(default_factory=Water)
+    w: float | None = None  # force-length width; None: the robot's rescaled w
 
     def __post_init__(self) -> None:
         if self.fitness not in FITNESS:
@@ -80,6 +81,7 @@ class Objective:
             "integrator": self.integrator,
             "water": self.water,
             "record_muscles": False,
+            "w": self.w,
             "energy_model": "umberger2010" if self.fitness != "inverse-error" else None,
         } | options
         return simulate(self.robot, params, emg, self.duration, **settings)

@@ -37,7 +37,8 @@ class FitConfig:
     """Everything that defines a run; stored with it as JSON. ``robot`` is a preset name or
     a robot TOML path, ``space`` a thesis space name or a space TOML path, ``target`` a
     target CSV path (None: thesis table 2.1). ``optimizer_options`` pass to the optimiser
-    (PSO: topology, inertia, cognitive, social, max_velocity; CMA-ES: sigma0)."""
+    (PSO: topology, inertia, cognitive, social, max_velocity; CMA-ES: sigma0). ``w`` is the
+    force-length width (None: the robot's rescaled w, thesis eq. 3.4)."""
 
     robot: str = "salamander"
     tail: bool = True
@@ -54,6 +55,7 @@ class FitConfig:
     fitness: str = "inverse-error"
     target: str | None = None
     optimizer_options: dict = field(default_factory=dict)
+    w: float | None = None
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -104,6 +106,7 @@ class FitConfig:
             dt=self.dt,
             integrator=self.integrator,
             fitness=self.fitness,
+            w=self.w,
         )
         return space, objective
 

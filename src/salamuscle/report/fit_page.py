@@ -177,6 +177,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
             water=objective.water,
             target=objective.target,
             transient=config.transient,
+            w=config.w,
         )
         result = run_swim(setup, run_dir, overwrite=True, extra_sections=(section,))
         rows.append(index_row(record, result.result.metrics()))

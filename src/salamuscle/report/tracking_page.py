@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from salamuscle import __version__
+from salamuscle.joint import rescaled_w
 from salamuscle.report.html import Figure, Section, Table, write_page
 
 CAPTIONS = {
@@ -70,6 +71,12 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
         "per cycle (L: head base to hips); amplitude slope ratio of the animal's segmentation "
         f"to the robot's {summary.segmentation_ratio:.3g} (thesis: 0.32)."
     ]
+    if 0 < summary.segmentation_ratio < 1:
+        notes.append(
+            f"With this ratio the robot's force-length width would be w = "
+            f"{rescaled_w(angle_ratio=summary.segmentation_ratio):.3f} (thesis eq. 3.4; "
+            f"0.630 with the thesis' 0.32): pass it to simulate(w=...) to use it."
+        )
     sections = [
         Section("Summary", notes=notes, tables=[target, correlations, sheet]),
         Section("Figures", figures=[Figure(figures[k], CAPTIONS[k]) for k in CAPTIONS]),
