@@ -1,0 +1,65 @@
+"""The typer app, its consoles, shared options and the error handling every command uses."""
+
+from __future__ import annotations
+
+import functools
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.markup import escape
+
+from salamuscle import __version__, morphology
+from salamuscle.errors import InputError
+
+app = typer.Typer(
+    help="Neuromechanics of salamander swimming with virtual Hill muscles.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+# Piped output (CI logs, files) gets room for the tables instead of rich's 80 columns.
+console = Console(width=None if sys.stdout.isatty() else 120)
+errors = Console(stderr=True, soft_wrap=True)
+
+RobotOption = Annotated[
+    str,
+    typer.Option(help=f"Robot preset ({', '.join(morphology.PRESETS)}) or a robot .toml file."),
+]
+NoTailOption = Annotated[bool, typer.Option("--no-tail", help="Take the plastic tail off.")]
+OutOption = Annotated[Path, typer.Option("--out", help="Output folder (created if needed).")]
+
+
+def clean_errors(command):
+    """Print an `InputError` as one sentence and exit 2, without a traceback; Ctrl-C exits
+    130 (commands write their files only once complete)."""
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        try:
+            return command(*args, **kwargs)
+        except InputError as exc:
+            errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt:
+            errors.print("interrupted; the output folder was left as it was.", highlight=False)
+            raise typer.Exit(130) from None
+
+    return wrapper
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"salamuscle {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[
+        bool, typer.Option("--version", callback=_version, is_eager=True, help="Print the version.")
+    ] = False,
+) -> None:
+    """Neuromechanics of salamander swimming with virtual Hill muscles."""

@@ -1,0 +1,157 @@
+"""`salamuscle swim`: the main job."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import numpy as np
+import typer
+from rich.table import Table
+
+from salamuscle import morphology, water
+from salamuscle.cli.app import (
+    NoTailOption,
+    RobotOption,
+    app,
+    clean_errors,
+    console,
+)
+from salamuscle.errors import InputError
+from salamuscle.simulate import DEFAULT_DT
+
+
+def _water(options: list[str]) -> water.Water:
+    changes = {}
+    for option in options:
+        key, sep, value = option.partition("=")
+        try:
+            if not sep:
+                raise ValueError
+            changes[key.strip()] = float(value)
+        except ValueError:
+            raise InputError(
+                f"--water takes NAME=NUMBER (e.g. body_normal_drag=3.1), got {option!r}."
+            ) from None
+    return water.Water().with_options(**changes)
+
+
+@app.command()
+@clean_errors
+def swim(
+    robot: RobotOption = "salamander",
+    no_tail: NoTailOption = False,
+    frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
+    duration: Annotated[float, typer.Option(help="Simulated time (s).")] = 10.0,
+    dt: Annotated[float, typer.Option(help="Integration step (s).")] = DEFAULT_DT,
+    params: Annotated[
+        Path | None,
+        typer.Option(
+            help="Muscle parameter TOML (f_max, l_opt, r, time_lag); default: the "
+            "thesis' robot test, 30 N, 0.090 m, 0.095 m."
+        ),
+    ] = None,
+    target: Annotated[
+        Path | None,
+        typer.Option(
+            help="Target kinematics CSV (joint, amplitude_rad, phase_lag_rad); "
+            "default: thesis table 2.1."
+        ),
+    ] = None,
+    transient: Annotated[float, typer.Option(help="Time left out of the analysis (s).")] = 5.0,
+    water_option: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--water",
+            help="A water coefficient NAME=VALUE, repeatable: density or "
+            "<head|body|tail>_<normal_drag|tangential_drag|added_mass>.",
+        ),
+    ] = None,
+    w: Annotated[
+        float | None,
+        typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
+    ] = None,
+    animation: Annotated[
+        bool, typer.Option("--animation/--no-animation", help="Write the animation.")
+    ] = True,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace an earlier result in the folder.")
+    ] = False,
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("swim"),
+) -> None:
+    """Swim the robot with virtual muscles and compare its gait with the salamander's."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from salamuscle.parameter_file import read_parameters
+    from salamuscle.swim import check_output_folder, prepare_swim, run_swim
+    from salamuscle.target import target_from_csv
+
+    body = morphology.load_robot(robot, tail=not no_tail)
+    setup = prepare_swim(
+        body,
+        read_parameters(params, body.n_joints) if params else None,
+        frequency,
+        duration,
+        dt,
+        _water(water_option or []),
+        target_from_csv(target, frequency) if target else None,
+        transient,
+        animation,
+        w,
+    )
+    check_output_folder(out, overwrite)
+    columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
+    with Progress(*columns, console=console, transient=not console.is_terminal) as bar:
+        task = bar.add_task("starting (the first run compiles the engine, about a minute)")
+
+        def progress(stage: str) -> None:
+            bar.update(task, description=stage)
+
+        result = run_swim(setup, out, overwrite, progress)
+    console.print(_swim_table(result))
+    console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
+
+
+def _swim_table(result) -> Table:
+    r, target = result.result, result.setup.target
+    table = Table(
+        title=f"Swimming of robot {result.setup.robot.name!r} against the salamander",
+        caption="salamander: thesis table 2.1; lateral displacement: the robot with the "
+        "target angles imposed (the thesis gives no salamander numbers)",
+    )
+    for col in (
+        "point",
+        "amplitude rad",
+        "salamander",
+        "lag rad",
+        "salamander",
+        "lateral BL",
+        "target angles",
+    ):
+        table.add_column(col, justify="right")
+    n = r.amplitude_rad.size
+    lag = np.concatenate([[np.nan], r.phase_lag_rad])
+    ref = result.reference.lateral_displacement_bl
+    for i in range(n + 2):
+        j = i - 1  # points 1..n are the joints
+        joint_cells = ["", "", "", ""]
+        if 0 <= j < n:
+            joint_cells = [
+                f"{r.amplitude_rad[j]:.3f}",
+                f"{target.amplitude_rad[j]:.3f}",
+                "-" if j == 0 else f"{lag[j]:.2f}",
+                "-" if j == 0 else f"{target.phase_lag_rad[j]:.2f}",
+            ]
+        label = {0: "0 snout tip", n + 1: f"{n + 1} tail tip"}.get(i, f"{i} joint")
+        table.add_row(label, *joint_cells, f"{r.lateral_displacement_bl[i]:.3f}", f"{ref[i]:.3f}")
+    table.add_section()
+    ref_r = result.reference
+    for label, ours, theirs in (
+        ("speed U BL/s", r.speed_bl_per_s, ref_r.speed_bl_per_s),
+        ("wave speed V BL/s", r.wave_speed_bl_per_s, ref_r.wave_speed_bl_per_s),
+        ("U/V", r.efficiency, ref_r.efficiency),
+        ("Froude efficiency", r.froude_efficiency, ref_r.froude_efficiency),
+        ("error", r.error, ref_r.error),
+    ):
+        table.add_row(label, f"{ours:.3f}", "", "", "", "", f"{theirs:.3f}")
+    return table
