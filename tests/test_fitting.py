@@ -413,6 +413,7 @@ def test_runs_commands_and_report(tmp_path):
     page = (tmp_path / "reports" / "r1" / "report.html").read_text()
     assert "Fitness history" in page or "fitness" in page.lower()
     assert (tmp_path / "reports" / "r1" / "figures" / "fitness_history.png").exists()
+    assert "at the default step." in page  # the search's error beside the re-simulated one
     metrics = json.loads((tmp_path / "reports" / "r1" / "metrics.json").read_text())
     assert metrics["run"]["dt_s"] == 0.002  # re-simulated at the default step
 

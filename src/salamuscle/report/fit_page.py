@@ -5,12 +5,14 @@ its fitness history and parameter convergence) and an index over all runs, the t
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+import numpy as np
 
 from salamuscle import __version__
 from salamuscle.errors import InputError
@@ -55,9 +57,28 @@ def convergence_figure(history, names: list[str], path: Path) -> Path:
     return save_figure(fig, path)
 
 
-def fit_section(record, history, names: list[str], figure_dir: Path) -> Section:
-    """The run's settings, best fitness and the two figures."""
+def fit_section(
+    record, history, names: list[str], figure_dir: Path, resimulated_error: float | None = None
+) -> Section:
+    """The run's settings, best fitness and the two figures; with ``resimulated_error``
+    (the best set's error at the default step) a comparison with the search's error, and a
+    warning where they differ by more than a fifth."""
     config = record.config
+    notes = [
+        "The search simulated at the run's step and integrator; the rest of this page "
+        "re-simulates the best parameters at the default step."
+    ]
+    if resimulated_error is not None and config["fitness"] == "inverse-error":
+        searched = 1.0 / record.best_fitness
+        notes.append(
+            f"Error of the best set: {searched:.4g} in the search, {resimulated_error:.4g} "
+            "at the default step."
+        )
+        if abs(resimulated_error / searched - 1.0) > 0.2:
+            notes.append(
+                "Warning: the two differ by more than 20 %: the search step flatters or "
+                "wrongs this set; search again at a finer --dt before trusting it."
+            )
     settings = Table(
         f"Run {record.name} ({record.status}, {record.iterations} of "
         f"{config['iterations']} iterations)",
@@ -67,10 +88,7 @@ def fit_section(record, history, names: list[str], figure_dir: Path) -> Section:
     )
     return Section(
         "Optimisation",
-        notes=[
-            "The search simulated at the run's step and integrator; the rest of this page "
-            "re-simulates the best parameters at the default step."
-        ],
+        notes=notes,
         tables=[settings],
         figures=[
             Figure(
@@ -155,6 +173,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
     re-simulated at the default step, with the run's history) for every name, and
     ``out/index.html`` over them. Returns the index path."""
     from salamuscle.fitting.run import FitConfig, best_parameters
+    from salamuscle.simulate import DEFAULT_DT
     from salamuscle.swim import prepare_swim, run_swim
 
     records = [store.run(name) for name in names]  # unknown names fail before any work
@@ -168,7 +187,11 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
         space, objective = config.build()
         params = best_parameters(config, record.best_unit)
         run_dir = out / record.name
-        section = fit_section(record, store.history(record.name), space.names, run_dir / "figures")
+        at_default = replace(objective, dt=DEFAULT_DT, integrator="extrapolated")
+        resimulated = float(at_default.evaluate(np.array([record.best_unit])).error[0])
+        section = fit_section(
+            record, store.history(record.name), space.names, run_dir / "figures", resimulated
+        )
         setup = prepare_swim(
             objective.robot,
             params,
