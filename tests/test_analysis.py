@@ -20,7 +20,7 @@ def test_sine_fit_recovers_amplitude_frequency_phase_and_offset():
     assert fit.frequency[0] == pytest.approx(1.2, rel=1e-3)
     assert fit.offset[0] == pytest.approx(0.02, abs=2e-3)
     # The phase refers to t_ref: shift it back to t = 0.
-    phase0 = analysis._wrap(fit.phase[0] - 2 * np.pi * fit.frequency[0] * fit.t_ref)
+    phase0 = analysis.wrap_angle(fit.phase[0] - 2 * np.pi * fit.frequency[0] * fit.t_ref)
     assert phase0 == pytest.approx(0.7, abs=0.02)
 
 

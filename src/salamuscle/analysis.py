@@ -124,12 +124,12 @@ def sine_fit(time: np.ndarray, signals: np.ndarray) -> SineFit:
         if a < 0:
             a, phi = -a, phi + math.pi
         out["amplitude"][j], out["frequency"][j] = a, f
-        out["phase"][j], out["offset"][j] = _wrap(phi), off
+        out["phase"][j], out["offset"][j] = wrap_angle(phi), off
     return SineFit(**out, t_ref=t_ref)
 
 
-def _wrap(angle):
-    """Angle(s) wrapped to (-pi, pi]."""
+def wrap_angle(angle):
+    """Angle(s) wrapped to (-pi, pi] (rad)."""
     return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2 * np.pi)
 
 
@@ -137,7 +137,7 @@ def phase_lags(phase: np.ndarray) -> np.ndarray:
     """Lag of each joint behind the previous one, phi_{j-1} - phi_j wrapped to (-pi, pi]
     (rad); the result has one entry fewer than ``phase`` (the first is for joint 2)."""
     phase = np.asarray(phase, dtype=float)
-    return _wrap(phase[:-1] - phase[1:])
+    return wrap_angle(phase[:-1] - phase[1:])
 
 
 def wave_speed(positions_bl: np.ndarray, lags: np.ndarray, frequency: float) -> float:

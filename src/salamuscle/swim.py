@@ -5,8 +5,6 @@ report). `salamuscle swim` is a thin layer over `prepare_swim` and `run_swim`.""
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,6 +16,7 @@ from salamuscle.emg import ReconstructedEMG
 from salamuscle.errors import InputError
 from salamuscle.joint import rescaled_w
 from salamuscle.morphology import Robot
+from salamuscle.output_folder import check_replaceable, write_staged
 from salamuscle.parameter_file import write_parameters
 from salamuscle.simulate import DEFAULT_DT, JointWave, MuscleParameters, Trajectory, simulate
 from salamuscle.target import Target, thesis_target
@@ -117,16 +116,6 @@ class SwimResult:
     files: list[Path]
 
 
-def check_output_folder(out: Path, overwrite: bool) -> None:
-    """Refuse to replace an earlier result in ``out`` unless ``overwrite``."""
-    if out.exists() and not out.is_dir():
-        raise InputError(f"the output {out} exists and is not a folder.")
-    if (out / RESULT_MARKER).exists() and not overwrite:
-        raise InputError(
-            f"{out} already holds a swim result; choose another --out or pass --overwrite."
-        )
-
-
 def run_swim(
     setup: SwimSetup,
     out: Path,
@@ -140,7 +129,7 @@ def run_swim(
     ``extra_sections`` (`salamuscle.report.html.Section`) go into the report after its
     first section (a fitting run's history, for instance)."""
     out = Path(out)
-    check_output_folder(out, overwrite)
+    check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
     robot, f = setup.robot, setup.frequency
     progress("simulating")
     traj = simulate(
@@ -178,22 +167,12 @@ def run_swim(
     )
     reference = analysis.analyse(ref_traj, robot, f, target=setup.target, transient=setup.transient)
 
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    try:
-        files = _write_results(
+    moved = write_staged(
+        out,
+        lambda staging: _write_results(
             setup, traj, result, reference, staging, progress, list(extra_sections)
-        )
-        progress("finishing")
-        out.mkdir(exist_ok=True)
-        moved = []
-        for path in files:
-            target = out / path.relative_to(staging)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            path.replace(target)
-            moved.append(target)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+        ),
+    )
     return SwimResult(setup, traj, result, reference, out, moved)
 
 

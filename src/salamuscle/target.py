@@ -128,12 +128,7 @@ def target_from_csv(path: str | Path, frequency: float = 1.0) -> Target:
     if not rows:
         raise InputError(f"the target file {path} has no header line.")
     header = [h.strip() for h in rows[0].split(",")]
-    missing = [c for c in CSV_COLUMNS if c not in header]
-    if missing:
-        raise InputError(f"the target file {path} lacks the column(s) {', '.join(missing)}.")
-    unknown = [c for c in header if c not in CSV_COLUMNS + CSV_SPREAD_COLUMNS]
-    if unknown:
-        raise InputError(f"the target file {path} has unknown column(s) {', '.join(unknown)}.")
+    validation.header_columns(f"the target file {path}", header, CSV_COLUMNS, CSV_SPREAD_COLUMNS)
     columns: dict[str, list[float]] = {c: [] for c in header}
     for number, line in enumerate(rows[1:], start=2):
         cells = [c.strip() for c in line.split(",")]

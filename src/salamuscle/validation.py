@@ -66,3 +66,16 @@ def in_open(name: str, value: ArrayLike, low: float, high: float, unit: str = ""
             f"got {_first_offender(arr, bad):g}{unit}."
         )
     return arr
+
+
+def header_columns(
+    what: str, header: list[str], required: tuple[str, ...], optional: tuple[str, ...] = ()
+) -> None:
+    """Refuse a CSV header (``what`` names the file, e.g. "the trial sheet x.csv") that
+    lacks a ``required`` column or has one outside ``required`` and ``optional``."""
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{what} lacks the column(s) {', '.join(missing)}.")
+    unknown = [c for c in header if c not in required + optional]
+    if unknown:
+        raise InputError(f"{what} has unknown column(s) {', '.join(unknown)}.")

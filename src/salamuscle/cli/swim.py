@@ -83,7 +83,7 @@ def swim(
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
     from salamuscle.parameter_file import read_parameters
-    from salamuscle.swim import check_output_folder, prepare_swim, run_swim
+    from salamuscle.swim import prepare_swim, run_swim
     from salamuscle.target import target_from_csv
 
     body = morphology.load_robot(robot, tail=not no_tail)
@@ -99,7 +99,6 @@ def swim(
         animation,
         w,
     )
-    check_output_folder(out, overwrite)
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=not console.is_terminal) as bar:
         task = bar.add_task("starting (the first run compiles the engine, about a minute)")

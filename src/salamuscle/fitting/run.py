@@ -193,12 +193,13 @@ def run_fit(
         evaluation = executor.evaluate(objective, unit)
         optimizer.tell(unit, -evaluation.fitness)
         best_params = space.decode(optimizer.best_x[None])
+        mean_fitness = float(np.mean(evaluation.fitness))
         wall = time.perf_counter() - began
         store.save_iteration(
             name,
             iteration,
             -optimizer.best_cost,
-            float(np.mean(evaluation.fitness)),
+            mean_fitness,
             optimizer.best_x,
             _params_dict(best_params),
             wall,
@@ -209,7 +210,7 @@ def run_fit(
                 iteration + 1,
                 config.iterations,
                 -optimizer.best_cost,
-                float(np.mean(evaluation.fitness)),
+                mean_fitness,
                 wall,
             )
         )

@@ -172,7 +172,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
     """Write ``out/<name>/`` (the swim results and report of each run's best parameters,
     re-simulated at the default step, with the run's history) for every name, and
     ``out/index.html`` over them. Returns the index path."""
-    from salamuscle.fitting.run import FitConfig, best_parameters
+    from salamuscle.fitting.run import FitConfig
     from salamuscle.simulate import DEFAULT_DT
     from salamuscle.swim import prepare_swim, run_swim
 
@@ -185,7 +185,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
         progress(f"{record.name}: simulating the best parameters")
         config = FitConfig.from_dict(record.config)
         space, objective = config.build()
-        params = best_parameters(config, record.best_unit)
+        params = space.decode(np.array([record.best_unit]))
         run_dir = out / record.name
         at_default = replace(objective, dt=DEFAULT_DT, integrator="extrapolated")
         resimulated = float(at_default.evaluate(np.array([record.best_unit])).error[0])

@@ -9,15 +9,14 @@ interruption leaves the output folder as it was.
 from __future__ import annotations
 
 import csv
-import shutil
-import tempfile
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
 from salamuscle.errors import InputError
+from salamuscle.output_folder import check_replaceable, write_staged
 from salamuscle.target import Target, write_target_csv
 from salamuscle.tracking import formats, signals
 from salamuscle.tracking.calibration import read_calibration
@@ -55,8 +54,7 @@ def run_kinematics(
     ``fps`` applies to trials whose sheet row gives none; ``read_options`` pass to the
     track importers (origin, image_height, cameras, likelihood_threshold)."""
     out = Path(out)
-    if (out / RESULT_MARKER).exists() and not overwrite:
-        raise InputError(f"{out} already holds kinematics; choose another --out or --overwrite.")
+    check_replaceable(out, RESULT_MARKER, overwrite, "kinematics")
     entries = read_trial_sheet(sheet)
     rig = read_calibration(calibration)
     mapping = formats.read_point_map(point_map)
@@ -89,19 +87,7 @@ def run_kinematics(
     summary = summarise(analysed)
     target = summary.target(f"salamuscle kinematics of {Path(sheet).name}, {len(analysed)} trials")
     progress("writing")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{out.name}-", dir=out.parent))
-    try:
-        files = _write(staging, entries, analysed, summary, target)
-        out.mkdir(exist_ok=True)
-        moved = []
-        for path in files:
-            dest = out / path.relative_to(staging)
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            path.replace(dest)
-            moved.append(dest)
-    finally:
-        shutil.rmtree(staging, ignore_errors=True)
+    moved = write_staged(out, lambda staging: _write(staging, entries, analysed, summary, target))
     return KinematicsResult(entries, analysed, summary, target, out, moved)
 
 
@@ -114,7 +100,7 @@ def _frames_of(tracks, entry: TrialEntry):
             f"{entry.start_frame} and {entry.end_frame}."
         )
     views = {v: xy[keep] for v, xy in tracks.views.items()}
-    return type(tracks)(tracks.frames[keep], tracks.labels, views, tracks.source)
+    return replace(tracks, frames=tracks.frames[keep], views=views)
 
 
 def _write(folder: Path, entries, trials, summary: Summary, target: Target) -> list[Path]:

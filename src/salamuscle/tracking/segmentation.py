@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.interpolate import make_interp_spline
 
+from salamuscle.analysis import wrap_angle
 from salamuscle.errors import InputError
 
 ROBOT_SEGMENTS = 8
@@ -103,7 +104,7 @@ def segment_frame(
     points = np.vstack([np.asarray(snout, dtype=float)[None], joints])
     forward = points[:-1] - points[1:]  # each link, from its back end to its front end
     heading = np.arctan2(forward[:, 1], forward[:, 0])
-    angles = np.pi - np.mod(np.pi - (heading[:-1] - heading[1:]), 2 * np.pi)
+    angles = wrap_angle(heading[:-1] - heading[1:])
     return points, angles, reference
 
 

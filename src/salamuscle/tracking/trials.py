@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import pearsonr
 
+from salamuscle import validation
 from salamuscle.errors import InputError
 from salamuscle.target import Target
 from salamuscle.tracking.trial import TrialKinematics
@@ -82,12 +83,7 @@ def read_trial_sheet(path: str | Path) -> list[TrialEntry]:
     if not rows:
         raise InputError(f"the trial sheet {path} is empty.")
     header = [h.strip() for h in rows[0]]
-    missing = [c for c in SHEET_COLUMNS if c not in header]
-    if missing:
-        raise InputError(f"the trial sheet {path} lacks the column(s) {', '.join(missing)}.")
-    unknown = [c for c in header if c not in SHEET_COLUMNS + OPTIONAL_COLUMNS]
-    if unknown:
-        raise InputError(f"the trial sheet {path} has unknown column(s) {', '.join(unknown)}.")
+    validation.header_columns(f"the trial sheet {path}", header, SHEET_COLUMNS, OPTIONAL_COLUMNS)
     entries, seen = [], set()
     for line, row in enumerate(rows[1:], start=2):
         if len(row) != len(header):
