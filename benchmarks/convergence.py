@@ -8,7 +8,7 @@ thesis' fitness 1/error over the sets, and the wall time per set and simulated s
 The reference is the second-order (extrapolated) integrator at 0.1 ms. Prints a markdown
 table (docs/engine.md holds one).
 
-    python benchmarks/convergence.py [--sets 40] [--seed 0] [--integrator extrapolated|euler]
+    python benchmarks/convergence.py [--sets 40] [--seed 0] [--integrator bdf2|extrapolated|euler]
 """
 
 import argparse
@@ -19,7 +19,7 @@ from scipy.stats import spearmanr
 
 from salamuscle import morphology
 from salamuscle.analysis import kinematic_error
-from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.simulate import DEFAULT_INTEGRATOR, INTEGRATORS, MuscleParameters, simulate
 from salamuscle.target import thesis_target
 
 STEPS_MS = (0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 7.5, 10.0)
@@ -50,7 +50,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--sets", type=int, default=40)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--integrator", default="extrapolated", choices=("extrapolated", "euler"))
+    parser.add_argument("--integrator", default=DEFAULT_INTEGRATOR, choices=tuple(INTEGRATORS))
     args = parser.parse_args()
     robot = morphology.preset("salamander")
     params = full_box(args.sets, robot.n_joints, np.random.default_rng(args.seed))

@@ -16,7 +16,7 @@ The last line is exactly:
 sim_seconds_per_wall_second=X mujoco_sim_seconds_per_wall_second=Y ratio=Z
 
     python benchmarks/engine_throughput.py [--sets 200] [--duration 10] [--dt 0.002]
-        [--integrator extrapolated|euler] [--mujoco-sets 8] [--mujoco-duration 1]
+        [--integrator bdf2|extrapolated|euler] [--mujoco-sets 8] [--mujoco-duration 1]
 
 MuJoCo needs about 0.1 ms steps here and about 0.1 ms of CPU per step, so it is timed on
 8 copies for 1 s by default (a rate per copy, which does not depend on the batch size;
@@ -30,7 +30,15 @@ import numpy as np
 
 from salamuscle import morphology
 from salamuscle.emg import ReconstructedEMG
-from salamuscle.simulate import DEFAULT_DT, MuscleParameters, pack_joints, pack_links, simulate
+from salamuscle.simulate import (
+    DEFAULT_DT,
+    DEFAULT_INTEGRATOR,
+    INTEGRATORS,
+    MuscleParameters,
+    pack_joints,
+    pack_links,
+    simulate,
+)
 from salamuscle.water import VACUUM
 
 # MuJoCo's candidate steps, largest first: the tail springs on plates of a few grams are
@@ -153,7 +161,7 @@ def main() -> None:
     parser.add_argument("--sets", type=int, default=200)
     parser.add_argument("--duration", type=float, default=10.0)
     parser.add_argument("--dt", type=float, default=DEFAULT_DT, help="salamuscle's step (s)")
-    parser.add_argument("--integrator", default="extrapolated", choices=("extrapolated", "euler"))
+    parser.add_argument("--integrator", default=DEFAULT_INTEGRATOR, choices=tuple(INTEGRATORS))
     parser.add_argument("--mujoco-sets", type=int, default=8)
     parser.add_argument("--mujoco-duration", type=float, default=1.0)
     args = parser.parse_args()

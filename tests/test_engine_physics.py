@@ -73,8 +73,10 @@ def test_momentum_conserved_and_centre_of_mass_moves_uniformly(flights):
             linear / np.linalg.norm(momentum[0]),
             np.max(np.abs(angular - angular[0])) / abs(angular[0]),
         )
-    # Discretisation error only: below 0.5 % at the default step, shrinking at second order.
-    assert max(drift[DEFAULT_DT]) < 5e-3
+    # Discretisation error only, shrinking at second order. The default BDF2 step keeps
+    # linear momentum to 0.2 % and angular momentum to 1.2 % over this 10 s tumble (the
+    # extrapolated integrator, three solves a step, to 0.06 % and 0.3 %; docs/engine.md).
+    assert max(drift[DEFAULT_DT]) < 2e-2
     for k in range(2):
         assert drift[2 * DEFAULT_DT][k] / drift[DEFAULT_DT][k] > 3.0
     traj, _, momentum, _ = flights[DEFAULT_DT]
@@ -104,13 +106,14 @@ def test_straight_body_coasts_as_quadratic_drag_predicts():
     assert np.max(np.abs(traj.joint_angles)) < 1e-12
 
 
-def _wave_displacement(frequency, lag, tail=True, water=None, cycles=6):
+def _wave_displacement(frequency, lag, tail=True, water=None, cycles=6, dt=DEFAULT_DT):
     """Mean forward displacement per cycle (BL) after the first cycle, and the speed (BL/s)."""
     robot = morphology.preset("salamander", tail=tail)
     amplitude = np.linspace(0.1, 0.45, robot.n_joints)
     traj = simulate(
         robot,
         duration=cycles / frequency,
+        dt=dt,
         mode="prescribed",
         water=water,
         wave=JointWave.travelling(amplitude, lag, frequency),
@@ -138,9 +141,49 @@ def test_standing_wave_does_not_swim_in_an_ideal_fluid():
     # is a geometric phase that a path retracing itself cancels), a non-reciprocal one can.
     ideal = Water(head=LinkWater(0, 0), body=LinkWater(0, 0), tail=LinkWater(0, 0))
     standing, _ = _wave_displacement(1.0, 0.0, tail=False, water=ideal)
+    finer, _ = _wave_displacement(1.0, 0.0, tail=False, water=ideal, dt=DEFAULT_DT / 2)
     travelling, _ = _wave_displacement(1.0, 0.7, tail=False, water=ideal)
-    assert abs(standing) < 0.01 * abs(travelling)
     assert abs(travelling) > 0.02
+    # What is left is the integrator's error: small, and falling at second order.
+    assert abs(standing) < 0.05 * abs(travelling)
+    assert abs(finer) < abs(standing) / 3.0
+
+
+def _uniform_chain_displacement(lag, dt=DEFAULT_DT):
+    """Net centroid displacement per cycle (BL) of a chain of nine identical links, in the
+    default water, its joints following A_j sin(2 pi t - lag j), A symmetric end to end."""
+    body = morphology.preset("lamprey").modules[1]
+    head = morphology.Module("head", body.length, body.width, body.height, body.mass)
+    robot = morphology.Robot("uniform", (head,) + (body,) * 8)
+    water = Water(head=Water().body)
+    amplitude = np.array([0.4, 0.3, 0.2, 0.1, 0.1, 0.2, 0.3, 0.4])
+    cycles = 6
+    traj = simulate(
+        robot,
+        duration=cycles,
+        dt=dt,
+        mode="prescribed",
+        water=water,
+        wave=JointWave.travelling(amplitude, lag, 1.0),
+        energy_model=None,
+        record_interval=1.0,
+    )
+    centroid = traj.points[0].mean(axis=1)  # same phase of the cycle at every record
+    return np.linalg.norm(centroid[-1] - centroid[1]) / (cycles - 1) / robot.reference_length
+
+
+def test_standing_wave_does_not_swim_where_symmetry_forbids_it():
+    # With drag and inertia a reciprocal stroke can swim (as flapping does at high Reynolds
+    # number), so the salamander's standing wave does. A chain that is the same read from
+    # either end, moving in step with amplitudes symmetric end to end, is its own mirror
+    # image read backwards at every instant: it cannot prefer a direction.
+    standing = _uniform_chain_displacement(0.0)
+    travelling = _uniform_chain_displacement(0.7)
+    assert travelling > 0.05
+    # The numerical solution breaks the symmetry (the head is the base of the recursion)
+    # only by the integrator's error, which falls at second order.
+    assert standing < 0.05 * travelling
+    assert _uniform_chain_displacement(0.0, dt=DEFAULT_DT / 2) < standing / 3.0
 
 
 def test_pd_controller_tracks_the_wave_and_swims():

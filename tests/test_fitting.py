@@ -20,7 +20,7 @@ from salamuscle.fitting.run import FitConfig, export_parameters, run_fit
 from salamuscle.fitting.spaces import load_space, space_from_toml, thesis_space
 from salamuscle.fitting.store import RunStore
 from salamuscle.parameter_file import read_parameters
-from salamuscle.simulate import Trajectory
+from salamuscle.simulate import DEFAULT_DT, Trajectory
 from salamuscle.target import thesis_target
 
 ROBOT = morphology.preset("salamander")
@@ -415,7 +415,7 @@ def test_runs_commands_and_report(tmp_path):
     assert (tmp_path / "reports" / "r1" / "figures" / "fitness_history.png").exists()
     assert "at the default step." in page  # the search's error beside the re-simulated one
     metrics = json.loads((tmp_path / "reports" / "r1" / "metrics.json").read_text())
-    assert metrics["run"]["dt_s"] == 0.002  # re-simulated at the default step
+    assert metrics["run"]["dt_s"] == DEFAULT_DT  # re-simulated at the default step
 
 
 @pytest.mark.parametrize(

@@ -6,7 +6,7 @@ import pytest
 
 from salamuscle import InputError, joint, morphology, muscle
 from salamuscle.emg import ReconstructedEMG, RecordedEMG
-from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.simulate import DEFAULT_DT, MuscleParameters, simulate
 
 ROBOT = morphology.preset("salamander")
 
@@ -32,6 +32,26 @@ def test_hundreds_of_random_full_box_sets_stay_finite_for_10_s():
     assert traj.ok.all()
     assert np.isfinite(traj.joint_angles).all() and np.isfinite(traj.head_pose).all()
     assert np.abs(traj.joint_angles).max() < np.pi / 2 + 0.2  # the stops hold
+
+
+def test_default_step_agrees_with_a_fine_step_of_another_integrator():
+    # The default (BDF2) against Richardson-extrapolated Euler at an eighth of the step.
+    params = full_box(16, np.random.default_rng(4))
+    kwargs = {"duration": 6.0, "record_muscles": False, "energy_model": None}
+    default = simulate(ROBOT, params, **kwargs)
+    fine = simulate(ROBOT, params, dt=DEFAULT_DT / 8, integrator="extrapolated", **kwargs)
+    keep = default.time >= 3.0
+    assert np.array_equal(default.time, fine.time)
+
+    def amplitude(traj):
+        angles = traj.actuated_angles[:, keep]
+        return (angles.max(axis=1) - angles.min(axis=1)) / 2
+
+    error = np.abs(amplitude(default) - amplitude(fine)) / amplitude(fine)
+    assert np.median(error) < 0.01
+    travelled = np.linalg.norm(fine.head_pose[:, -1, :2] - fine.head_pose[:, 0, :2], axis=1)
+    gap = np.linalg.norm(default.head_pose[:, -1, :2] - fine.head_pose[:, -1, :2], axis=1)
+    assert np.median(gap / travelled) < 0.02
 
 
 def test_recorded_muscle_quantities_follow_the_equations():

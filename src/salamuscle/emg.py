@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from salamuscle import reference, validation
+from salamuscle import reference, validation, vecmath
 from salamuscle.errors import InputError
 from salamuscle.morphology import Robot
 
@@ -32,14 +32,14 @@ LEFT_LAG_CYCLES = 0.5
 DEFAULT_LAG_CYCLES_PER_BL = 1.0  # assumption (MODEL.md 3): Delvolve's fig 6 is not in the text
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=vecmath.FASTMATH, error_model=vecmath.ERROR_MODEL, inline="always")
 def half_sine_burst_kernel(t, frequency, onset_cycles, duty, amplitude):
     """Stimulation at time t (s) of a muscle bursting once a cycle, from ``onset_cycles``."""
     phase = frequency * t - onset_cycles
-    s = phase - math.floor(phase)
-    if s < duty:
-        return amplitude * math.sin(math.pi * s / duty)
-    return 0.0
+    s = phase - np.floor(phase)
+    # libm-free sine (the engine calls this in loops over SIMD lanes); its argument is in [0, pi).
+    burst = amplitude * vecmath.sin_cos(math.pi * s / duty)[0]
+    return burst if s < duty else 0.0
 
 
 @njit(cache=True)

@@ -20,7 +20,10 @@ from numpy.typing import ArrayLike
 
 from salamuscle import validation
 from salamuscle.errors import InputError
+from salamuscle.vecmath import ERROR_MODEL, FASTMATH, exp_nonpositive
 
+# The compiled kernels run inside the engine's loops over SIMD lanes (see vecmath), inlined.
+_KERNEL = {"cache": True, "fastmath": FASTMATH, "error_model": ERROR_MODEL, "inline": "always"}
 C_FORCE_LENGTH = math.log(0.05)  # f_l = 0.05 at l = l_opt*(1 +- w)
 K_CURVATURE = 5.0  # Hill curvature of the shortening branch
 N_ECCENTRIC = 1.5  # f_v at a lengthening speed of v_max
@@ -40,7 +43,7 @@ def _passive_force(l, f_max, l_opt, w):
 
 def _force_length(l, l_opt, w):
     x = abs((l - l_opt) / (l_opt * w))
-    return math.exp(C_FORCE_LENGTH * x * x * x)
+    return exp_nonpositive(C_FORCE_LENGTH * x * x * x)
 
 
 def _force_velocity(v, v_max):
@@ -54,9 +57,9 @@ def _force_velocity(v, v_max):
     )
 
 
-passive_force_kernel = njit(cache=True)(_passive_force)
-force_length_kernel = njit(cache=True)(_force_length)
-force_velocity_kernel = njit(cache=True)(_force_velocity)
+passive_force_kernel = njit(**_KERNEL)(_passive_force)
+force_length_kernel = njit(**_KERNEL)(_force_length)
+force_velocity_kernel = njit(**_KERNEL)(_force_velocity)
 
 
 def _passive_force_slope(l, f_max, l_opt, w):
@@ -82,9 +85,9 @@ def _force_velocity_slope(v, v_max):
     return -(N_ECCENTRIC - 1.0) * v_max * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE) / denominator**2
 
 
-passive_force_slope_kernel = njit(cache=True)(_passive_force_slope)
-force_length_log_slope_kernel = njit(cache=True)(_force_length_log_slope)
-force_velocity_slope_kernel = njit(cache=True)(_force_velocity_slope)
+passive_force_slope_kernel = njit(**_KERNEL)(_passive_force_slope)
+force_length_log_slope_kernel = njit(**_KERNEL)(_force_length_log_slope)
+force_velocity_slope_kernel = njit(**_KERNEL)(_force_velocity_slope)
 
 
 def _contractile_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
@@ -96,7 +99,7 @@ def _contractile_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
     )
 
 
-contractile_force_kernel = njit(cache=True)(_contractile_force)
+contractile_force_kernel = njit(**_KERNEL)(_contractile_force)
 
 
 def _muscle_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
@@ -105,22 +108,22 @@ def _muscle_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
     )
 
 
-muscle_force_kernel = njit(cache=True)(_muscle_force)
+muscle_force_kernel = njit(**_KERNEL)(_muscle_force)
 
 
 def _activation_step_exact(a, u, dt, b, t_act):
     # u is held over the step, so the linear ODE has a closed-form solution.
     rate = (b + (1.0 - b) * u) / t_act
     a_inf = u / (b + (1.0 - b) * u)
-    return a_inf + (a - a_inf) * math.exp(-rate * dt)
+    return a_inf + (a - a_inf) * exp_nonpositive(-rate * dt)
 
 
 def _activation_step_euler(a, u, dt, b, t_act):
     return a + dt * (u - (b + (1.0 - b) * u) * a) / t_act
 
 
-activation_step_exact_kernel = njit(cache=True)(_activation_step_exact)
-activation_step_euler_kernel = njit(cache=True)(_activation_step_euler)
+activation_step_exact_kernel = njit(**_KERNEL)(_activation_step_exact)
+activation_step_euler_kernel = njit(**_KERNEL)(_activation_step_euler)
 
 _passive_force_ufunc = vectorize(cache=True)(_passive_force)
 _force_length_ufunc = vectorize(cache=True)(_force_length)

@@ -23,8 +23,13 @@ from salamuscle.muscle import V_MAX_PER_L_OPT
 from salamuscle.water import Water, link_hydrodynamics, links
 
 DEFAULT_DT = 2e-3  # s; chosen from the convergence study in docs/engine.md
+DEFAULT_INTEGRATOR = "bdf2"
 DEFAULT_RECORD_INTERVAL = 0.01  # s
-INTEGRATORS = {"extrapolated": engine.INTEGRATOR_EXTRAPOLATED, "euler": engine.INTEGRATOR_EULER}
+INTEGRATORS = {
+    "extrapolated": engine.INTEGRATOR_EXTRAPOLATED,
+    "euler": engine.INTEGRATOR_EULER,
+    "bdf2": engine.INTEGRATOR_BDF2,
+}
 MODES = {
     "muscle": engine.MODE_MUSCLE,
     "passive": engine.MODE_MUSCLE,
@@ -242,7 +247,7 @@ def simulate(
     clamp_energy: bool = True,
     joint_damping: float = 0.0,
     joint_limits: JointLimits | None = None,
-    integrator: str = "extrapolated",
+    integrator: str = DEFAULT_INTEGRATOR,
 ) -> Trajectory:
     """Simulate ``robot`` swimming for ``duration`` s with steps of ``dt`` s.
 
@@ -261,8 +266,9 @@ def simulate(
     or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``;
     ``energy_model``: a name of `salamuscle.energy.MODELS` or None. ``joint_limits``: the
     mechanical stops (`JointLimits`, default +-90 degrees). ``integrator``:
-    ``"extrapolated"`` (second order, the default) or ``"euler"`` (first order, one
-    articulated-body solve per step).
+    ``"bdf2"`` (the linearly implicit BDF2: second order, one articulated-body solve per
+    step; the default), ``"extrapolated"`` (Richardson-extrapolated Euler: second order,
+    three solves per step) or ``"euler"`` (first order, one solve per step).
     """
     if mode not in MODES:
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")

@@ -101,9 +101,9 @@ def fit(
     duration: Annotated[float, typer.Option(help="Simulated time per particle (s).")] = 10.0,
     transient: Annotated[float, typer.Option(help="Time before the error counts (s).")] = 5.0,
     dt: Annotated[float, typer.Option(help="Search step (s).")] = 4e-3,
-    integrator: Annotated[str, typer.Option(help="Search integrator: euler or extrapolated.")] = (
-        "euler"
-    ),
+    integrator: Annotated[
+        str, typer.Option(help="Search integrator: euler, bdf2 or extrapolated.")
+    ] = ("euler"),
     fitness: Annotated[
         str, typer.Option(help="inverse-error (the thesis') or distance-per-error-energy.")
     ] = "inverse-error",

@@ -101,7 +101,7 @@ def swim(
     )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=not console.is_terminal) as bar:
-        task = bar.add_task("starting (the first run compiles the engine, about a minute)")
+        task = bar.add_task("starting (the first run compiles the engine, a minute or two)")
 
         def progress(stage: str) -> None:
             bar.update(task, description=stage)

@@ -2,6 +2,7 @@
 kernels: robots and parameters reach it packed into flat arrays by `salamuscle.simulate`."""
 
 from salamuscle.engine.batch import (
+    INTEGRATOR_BDF2,
     INTEGRATOR_EULER,
     INTEGRATOR_EXTRAPOLATED,
     MODE_MUSCLE,
@@ -21,6 +22,7 @@ from salamuscle.engine.dynamics import (
 
 __all__ = [
     "BLOCK",
+    "INTEGRATOR_BDF2",
     "INTEGRATOR_EULER",
     "INTEGRATOR_EXTRAPOLATED",
     "LINK_COLUMNS",

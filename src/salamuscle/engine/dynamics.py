@@ -14,8 +14,8 @@ a millisecond. Joints flagged as prescribed follow a given acceleration (hybrid 
 and report the torque that motion takes.
 
 Every array carries a last axis of `BLOCK` particles ("lanes") that share the robot but
-not the state: the innermost loops run over lanes, so the compiler turns them into SIMD
-instructions (2.7 times faster here than one particle at a time).
+not the state: the innermost loops run over lanes, so the compiler can turn them into SIMD
+instructions, and the lanes' independent chains of arithmetic overlap in the pipeline.
 
 Link data columns (`LINK_*`): length, distance of the centre of mass behind the front end,
 mass along and across the link (water's added mass included), rotational inertia about the
@@ -27,14 +27,13 @@ import math
 import numpy as np
 from numba import njit
 
+from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos
+
 LINK_LENGTH, LINK_COM, LINK_MASS_X, LINK_MASS_Y, LINK_INERTIA, LINK_DRAG_N, LINK_DRAG_T = range(7)
 LINK_COLUMNS = 7
-BLOCK = 8  # lanes: one AVX-512 register of doubles
-# Reassociation and fused multiply-adds; NaN and infinity keep their meaning, so a blown-up
-# state is still detected. error_model="numpy" drops the zero-division checks that would
-# stop the lanes from being vectorised.
-FASTMATH = {"contract", "reassoc", "nsz", "arcp", "afn"}
-ERROR_MODEL = "numpy"
+# Lanes per block. LLVM vectorises a loop with fewer than 16 iterations only if it needs no
+# run-time check that its arrays do not overlap, which numba's arrays always need.
+BLOCK = 16
 
 # Rows of the per-link work array (n_links, WORK_ROWS, BLOCK), Featherstone's names:
 # spatial velocity v, velocity-product acceleration c, articulated bias force pA, U = IA S
@@ -45,87 +44,6 @@ W_V, W_C, W_PA, W_U, W_A = 0, 3, 6, 9, 12
 W_SMALL_U, W_D, W_COS, W_SIN = 15, 16, 17, 18
 W_IA = 19
 WORK_ROWS = 25
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def sin_cos(x):
-    """sin x and cos x to 1e-16 for |x| <= pi (1e-11 at 2 pi), in arithmetic that vectorises.
-
-    numba calls libm for math.sin and math.cos, which keeps a loop over lanes scalar (the
-    PyPI llvmlite has no vector math library), so the joint angles, bounded by pi, use the
-    Taylor series of the half angle (terms to y^21 and y^20, |y| <= pi) and the
-    double-angle formulas.
-    """
-    y = 0.5 * x
-    y2 = y * y
-    sin_half = y * (
-        1.0
-        - y2
-        / 6.0
-        * (
-            1.0
-            - y2
-            / 20.0
-            * (
-                1.0
-                - y2
-                / 42.0
-                * (
-                    1.0
-                    - y2
-                    / 72.0
-                    * (
-                        1.0
-                        - y2
-                        / 110.0
-                        * (
-                            1.0
-                            - y2
-                            / 156.0
-                            * (
-                                1.0
-                                - y2
-                                / 210.0
-                                * (1.0 - y2 / 272.0 * (1.0 - y2 / 342.0 * (1.0 - y2 / 420.0)))
-                            )
-                        )
-                    )
-                )
-            )
-        )
-    )
-    cos_half = 1.0 - y2 / 2.0 * (
-        1.0
-        - y2
-        / 12.0
-        * (
-            1.0
-            - y2
-            / 30.0
-            * (
-                1.0
-                - y2
-                / 56.0
-                * (
-                    1.0
-                    - y2
-                    / 90.0
-                    * (
-                        1.0
-                        - y2
-                        / 132.0
-                        * (
-                            1.0
-                            - y2
-                            / 182.0
-                            * (1.0 - y2 / 240.0 * (1.0 - y2 / 306.0 * (1.0 - y2 / 380.0)))
-                        )
-                    )
-                )
-            )
-        )
-    )
-    return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)

@@ -173,7 +173,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
     re-simulated at the default step, with the run's history) for every name, and
     ``out/index.html`` over them. Returns the index path."""
     from salamuscle.fitting.run import FitConfig
-    from salamuscle.simulate import DEFAULT_DT
+    from salamuscle.simulate import DEFAULT_DT, DEFAULT_INTEGRATOR
     from salamuscle.swim import prepare_swim, run_swim
 
     records = [store.run(name) for name in names]  # unknown names fail before any work
@@ -187,7 +187,7 @@ def write_run_reports(store, names: list[str], out: Path, progress=lambda text: 
         space, objective = config.build()
         params = space.decode(np.array([record.best_unit]))
         run_dir = out / record.name
-        at_default = replace(objective, dt=DEFAULT_DT, integrator="extrapolated")
+        at_default = replace(objective, dt=DEFAULT_DT, integrator=DEFAULT_INTEGRATOR)
         resimulated = float(at_default.evaluate(np.array([record.best_unit])).error[0])
         section = fit_section(
             record, store.history(record.name), space.names, run_dir / "figures", resimulated

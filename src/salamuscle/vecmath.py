@@ -1,0 +1,177 @@
+"""Elementary functions in plain arithmetic, so that loops over SIMD lanes vectorise (numba).
+
+numba compiles `math.exp` and `math.sin` into calls to libm, and a loop with a call in it
+stays scalar (the llvmlite wheels on PyPI carry no vector math library). The engine's hot
+loops run over lanes of particles, so they use these instead: short polynomials that LLVM
+turns into AVX instructions. Integer conversions use `math.trunc` (one instruction), not
+`int()` (a call).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+# Reassociation and fused multiply-adds; NaN and infinity keep their meaning.
+FASTMATH = {"contract", "reassoc", "nsz", "arcp", "afn"}
+# Divisions without zero checks: a check's exception path keeps a loop scalar.
+ERROR_MODEL = "numpy"
+
+TWO_PI = 2.0 * math.pi
+LOG2_E = 1.0 / math.log(2.0)
+LN_2 = math.log(2.0)
+SQRT_2 = math.sqrt(2.0)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def exp_nonpositive(x):
+    """exp(x) for x <= 0, to (1 + |x|) 1e-16 relative; 0 below -64 (exp(x) < 2e-28 there).
+
+    exp(x) = 2^t, t = x log2(e) = -m + f with m a whole number and f in [0, 1): 2^f is a
+    Taylor series about f = 1/2, 2^-m a product of squarings picked by the bits of m.
+    """
+    if not x > -64.0:  # also NaN, which stays NaN
+        return 0.0 if x <= -64.0 else x
+    t = x * LOG2_E
+    whole = np.floor(t)
+    y = (t - whole - 0.5) * LN_2  # |y| <= ln(2)/2: the remainder is below 5e-18
+    p = 1.0 + y * (
+        1.0
+        + y
+        / 2.0
+        * (
+            1.0
+            + y
+            / 3.0
+            * (
+                1.0
+                + y
+                / 4.0
+                * (
+                    1.0
+                    + y
+                    / 5.0
+                    * (
+                        1.0
+                        + y
+                        / 6.0
+                        * (
+                            1.0
+                            + y
+                            / 7.0
+                            * (
+                                1.0
+                                + y
+                                / 8.0
+                                * (
+                                    1.0
+                                    + y
+                                    / 9.0
+                                    * (
+                                        1.0
+                                        + y
+                                        / 10.0
+                                        * (1.0 + y / 11.0 * (1.0 + y / 12.0 * (1.0 + y / 13.0)))
+                                    )
+                                )
+                            )
+                        )
+                    )
+                )
+            )
+        )
+    )
+    m = math.trunc(-whole)  # 0 .. 93: seven bits
+    scale = SQRT_2
+    square = 0.5
+    for bit in range(7):
+        scale *= square if (m >> bit) & 1 else 1.0
+        square *= square
+    value = scale * p
+    return value if value < 1.0 else 1.0  # rounding must not lift exp(-0) above 1
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def sin_cos(x):
+    """sin x and cos x to 2e-15 for |x| <= pi (1e-11 at 2 pi).
+
+    Taylor series of the half angle (terms to y^21 and y^20, |y| <= pi/2) and the
+    double-angle formulas.
+    """
+    y = 0.5 * x
+    y2 = y * y
+    sin_half = y * (
+        1.0
+        - y2
+        / 6.0
+        * (
+            1.0
+            - y2
+            / 20.0
+            * (
+                1.0
+                - y2
+                / 42.0
+                * (
+                    1.0
+                    - y2
+                    / 72.0
+                    * (
+                        1.0
+                        - y2
+                        / 110.0
+                        * (
+                            1.0
+                            - y2
+                            / 156.0
+                            * (
+                                1.0
+                                - y2
+                                / 210.0
+                                * (1.0 - y2 / 272.0 * (1.0 - y2 / 342.0 * (1.0 - y2 / 420.0)))
+                            )
+                        )
+                    )
+                )
+            )
+        )
+    )
+    cos_half = 1.0 - y2 / 2.0 * (
+        1.0
+        - y2
+        / 12.0
+        * (
+            1.0
+            - y2
+            / 30.0
+            * (
+                1.0
+                - y2
+                / 56.0
+                * (
+                    1.0
+                    - y2
+                    / 90.0
+                    * (
+                        1.0
+                        - y2
+                        / 132.0
+                        * (
+                            1.0
+                            - y2
+                            / 182.0
+                            * (1.0 - y2 / 240.0 * (1.0 - y2 / 306.0 * (1.0 - y2 / 380.0)))
+                        )
+                    )
+                )
+            )
+        )
+    )
+    return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def sin_cos_any(x):
+    """sin x and cos x for any x, reduced to [-pi, pi) first: absolute error below
+    2e-15 + 4e-16 |x|."""
+    return sin_cos(x - TWO_PI * np.floor(x / TWO_PI + 0.5))

@@ -1,0 +1,46 @@
+"""The libm-free elementary functions against numpy's (libm's) values."""
+
+import numpy as np
+from numba import njit
+
+from salamuscle.vecmath import exp_nonpositive, sin_cos, sin_cos_any
+
+
+@njit(cache=True)
+def _apply(x):
+    out = np.empty((3, x.size))
+    for i in range(x.size):
+        out[0, i] = exp_nonpositive(-abs(x[i]))
+        out[1, i], out[2, i] = sin_cos_any(x[i])
+    return out
+
+
+@njit(cache=True)
+def _sin_cos(x):
+    out = np.empty((2, x.size))
+    for i in range(x.size):
+        out[0, i], out[1, i] = sin_cos(x[i])
+    return out
+
+
+def test_exp_matches_libm_to_a_few_ulp_and_vanishes_beyond_its_range():
+    x = np.concatenate([np.linspace(0.0, 63.999, 200_001), [1e-300, 1e-17, 63.999999]])
+    got = _apply(x)[0]
+    expected = np.exp(-x)
+    assert np.max(np.abs(got - expected) / expected) < 1e-16 * (1 + 64)
+    assert got[0] == 1.0 and np.all(got <= 1.0)
+    far = _apply(np.array([64.0, 100.0, np.inf]))[0]
+    assert np.all(far == 0.0)
+    assert np.isnan(_apply(np.array([np.nan]))[0, 0])
+
+
+def test_sin_and_cos_match_libm():
+    inside = np.linspace(-np.pi, np.pi, 100_001)
+    s, c = _sin_cos(inside)
+    assert np.max(np.abs(s - np.sin(inside))) < 2e-15
+    assert np.max(np.abs(c - np.cos(inside))) < 2e-15
+    anywhere = np.linspace(-1e4, 1e4, 100_001)
+    _, s, c = _apply(anywhere)
+    # Reduced to [-pi, pi) first: the absolute error grows with |x| as the reduction's.
+    assert np.max(np.abs(s - np.sin(anywhere))) < 2e-15 + 4e-16 * 1e4
+    assert np.max(np.abs(c - np.cos(anywhere))) < 2e-15 + 4e-16 * 1e4
