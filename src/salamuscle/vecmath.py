@@ -12,8 +12,14 @@ import math
 import numpy as np
 from numba import njit
 
-# Reassociation and fused multiply-adds; NaN and infinity keep their meaning.
-FASTMATH = {"contract", "reassoc", "nsz", "arcp", "afn"}
+# Of fast-math only what acts on the scalar code before it is vectorised: x / c becomes
+# x * (1/c), and the sign of zero may be ignored. Not fused multiply-adds or reassociation:
+# with those a loop's vector body and its scalar fallback (chosen at run time by an
+# overlap check), or a freshly compiled and a cached copy, may round differently, and a
+# particle's result would depend on the process that ran it (a Dask worker gave bits
+# different from the local run). Without the reciprocals, the polynomials' divisions by
+# constants would halve the engine's speed.
+FASTMATH = {"arcp", "nsz"}
 # Divisions without zero checks: a check's exception path keeps a loop scalar.
 ERROR_MODEL = "numpy"
 
