@@ -7,8 +7,6 @@ from mujoco_chain import chain_xml
 
 from salamuscle import engine, morphology
 from salamuscle.simulate import (
-    _GAUSS_S,
-    _GAUSS_W,
     JointLimits,
     MuscleParameters,
     pack_links,
@@ -33,7 +31,7 @@ def test_accelerations_match_mujoco_at_random_states(preset):
         data.qfrc_applied[:] = 0.0
         data.qfrc_applied[3:] = tau
         mujoco.mj_forward(model, data)
-        ours = engine.generalized_accelerations(links, _GAUSS_S, _GAUSS_W, q, qd, tau)
+        ours = engine.generalized_accelerations(links, q, qd, tau)
         scale = np.max(np.abs(data.qacc))
         assert np.max(np.abs(ours - data.qacc)) <= 1e-8 * scale
 

@@ -66,7 +66,8 @@ def _passive_force_slope(l, f_max, l_opt, w):
     # dF_pe/dl (N/m).
     if l <= l_opt:
         return 0.0
-    return 2.0 * f_max * (l - l_opt) / (l_opt * w) ** 2
+    width = l_opt * w
+    return 2.0 * f_max * (l - l_opt) / (width * width)
 
 
 def _force_length_log_slope(l, l_opt, w):
@@ -80,9 +81,15 @@ def _force_velocity_slope(v, v_max):
     if v >= v_max:
         return 0.0
     if v > 0.0:
-        return -v_max * (1.0 + K_CURVATURE) / (v_max + K_CURVATURE * v) ** 2
+        denominator = v_max + K_CURVATURE * v
+        return -v_max * (1.0 + K_CURVATURE) / (denominator * denominator)
     denominator = ECCENTRIC_SLOPE * K_CURVATURE * v - v_max
-    return -(N_ECCENTRIC - 1.0) * v_max * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE) / denominator**2
+    return (
+        -(N_ECCENTRIC - 1.0)
+        * v_max
+        * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE)
+        / (denominator * denominator)
+    )
 
 
 passive_force_slope_kernel = njit(**_KERNEL)(_passive_force_slope)

@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from salamuscle import engine, validation
 from salamuscle.emg import ReconstructedEMG, RecordedEMG, Stimulation
 from salamuscle.energy import MODELS, SLOW_FIBRE_FRACTION
-from salamuscle.engine import batch, dynamics
+from salamuscle.engine import batch, dynamics, forces
 from salamuscle.errors import InputError
 from salamuscle.joint import rescaled_w
 from salamuscle.morphology import Robot
@@ -36,9 +36,6 @@ MODES = {
     "prescribed": engine.MODE_PRESCRIBED,
     "pd": engine.MODE_PD,
 }
-# 3-point Gauss-Legendre along each link, as fractions of its length behind the front end.
-_GAUSS_S = np.array([0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6)])
-_GAUSS_W = np.array([5.0, 8.0, 5.0]) / 18.0
 
 
 @dataclass(frozen=True)
@@ -186,14 +183,14 @@ def pack_joints(
     """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`)."""
     limits = JointLimits() if limits is None else limits
     n_links = len(links(robot))
-    table = np.zeros((n_links - 1, batch.JOINT_COLUMNS))
-    table[:, batch.JOINT_DAMPING] = joint_damping
-    table[: robot.n_joints, batch.JOINT_REST_LENGTH] = robot.segment_lengths
+    table = np.zeros((n_links - 1, forces.JOINT_COLUMNS))
+    table[:, forces.JOINT_DAMPING] = joint_damping
+    table[: robot.n_joints, forces.JOINT_REST_LENGTH] = robot.segment_lengths
     if robot.tail is not None:
-        table[robot.n_joints :, batch.JOINT_STIFFNESS] = robot.tail.stiffness
-    table[:, batch.JOINT_LIMIT] = limits.angle
-    table[:, batch.JOINT_LIMIT_STIFFNESS] = limits.stiffness
-    table[:, batch.JOINT_LIMIT_DAMPING] = limits.damping
+        table[robot.n_joints :, forces.JOINT_STIFFNESS] = robot.tail.stiffness
+    table[:, forces.JOINT_LIMIT] = limits.angle
+    table[:, forces.JOINT_LIMIT_STIFFNESS] = limits.stiffness
+    table[:, forces.JOINT_LIMIT_DAMPING] = limits.damping
     return table
 
 
@@ -398,8 +395,6 @@ def simulate(
     engine.rollout(
         link_table,
         joint_table,
-        _GAUSS_S,
-        _GAUSS_W,
         muscles,
         params.time_lag,
         wave_arr,

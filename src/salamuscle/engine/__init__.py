@@ -5,9 +5,6 @@ from salamuscle.engine.batch import (
     INTEGRATOR_BDF2,
     INTEGRATOR_EULER,
     INTEGRATOR_EXTRAPOLATED,
-    MODE_MUSCLE,
-    MODE_PD,
-    MODE_PRESCRIBED,
     STIM_BURSTS,
     STIM_TABLE,
     rollout,
@@ -19,6 +16,7 @@ from salamuscle.engine.dynamics import (
     energy_momentum,
     generalized_accelerations,
 )
+from salamuscle.engine.forces import MODE_MUSCLE, MODE_PD, MODE_PRESCRIBED
 
 __all__ = [
     "BLOCK",

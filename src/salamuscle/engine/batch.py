@@ -24,38 +24,71 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from salamuscle.emg import half_sine_burst_kernel
-from salamuscle.energy import metabolic_rate_kernel
-from salamuscle.engine.dynamics import (
-    BLOCK,
-    LINK_LENGTH,
-    W_COS,
-    W_SIN,
-    WORK_ROWS,
-    accelerations,
-    joint_rotations,
+from salamuscle.engine.dynamics import LINK_LENGTH, accelerations, joint_rotations
+from salamuscle.engine.forces import (
+    JOINT_REST_LENGTH,
+    MODE_MUSCLE,
+    MODE_PRESCRIBED,
+    activate,
+    energy_rates,
+    joint_torques,
+    wave,
 )
-from salamuscle.muscle import (
-    B_ACTIVATION,
-    T_ACTIVATION,
-    activation_step_euler_kernel,
-    activation_step_exact_kernel,
-    force_length_kernel,
-    force_length_log_slope_kernel,
-    force_velocity_kernel,
-    force_velocity_slope_kernel,
-    passive_force_kernel,
-    passive_force_slope_kernel,
+from salamuscle.engine.lanes import (
+    ACT,
+    ACT_EVAL,
+    ACT_USED,
+    ARM_R,
+    ARMATURE,
+    BASE,
+    BASE_ACC,
+    BLOCK,
+    DAMP,
+    ENERGY,
+    ENERGY_RATE,
+    F_MAX,
+    FORCE,
+    L_BETA,
+    L_COMBINE,
+    L_FINITE,
+    L_HEAD_COS,
+    L_HEAD_SIN,
+    L_LAG,
+    L_LANE_BETA,
+    L_OPT,
+    L_SMOOTH,
+    L_WAS_SMOOTH,
+    L_WEIGHT,
+    LANE_ROWS,
+    LANES,
+    LENGTH,
+    LENGTH_PREV,
+    POINT_X,
+    POINT_Y,
+    QDD_PRESCRIBED,
+    STIFF,
+    TAU,
+    TAU_OUT,
+    TAU_PHYS,
+    TH_EVAL,
+    THD_EVAL,
+    THETA,
+    THETAD,
+    THETADD,
+    VB,
+    VB_EVAL,
+    VELOCITY,
+    WAVE_AMP,
+    WAVE_PHASE,
+    at,
+    lane_at,
+    new_arena,
 )
 from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos, sin_cos_any
 
-MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD = 0, 1, 2
 STIM_BURSTS, STIM_TABLE = 0, 1
 INTEGRATOR_EULER, INTEGRATOR_EXTRAPOLATED, INTEGRATOR_BDF2 = 0, 1, 2
 MUSCLE_F_MAX, MUSCLE_L_OPT, MUSCLE_R = range(3)
-JOINT_STIFFNESS, JOINT_DAMPING, JOINT_REST_LENGTH, JOINT_LIMIT, JOINT_LIMIT_STIFFNESS = range(5)
-JOINT_LIMIT_DAMPING = 5
-JOINT_COLUMNS = 6
 # Integer and float settings travel in two small arrays (indices below) to keep the
 # compiled signature short.
 (
@@ -74,66 +107,16 @@ F_DT, F_W, F_V_REL, F_AMPLITUDE, F_FREQUENCY, F_WAVE_FREQUENCY, F_SLOW_FRACTION 
 F_COUNT = 7
 
 
-# The helpers called inside loops over lanes are inlined (numba compiles every function on
-# its own, so LLVM never inlines a call, and a loop with a call in it is not vectorised).
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def _muscle(a, l, v, f_max, l_opt, w, v_rel):
-    """Contractile force, passive force, dF/dl and dF/dv of one muscle."""
-    v_max = v_rel * l_opt
-    fl = force_length_kernel(l, l_opt, w)
-    fv = force_velocity_kernel(v, v_max)
-    f_ce = f_max * a * fl * fv
-    f_pe = passive_force_kernel(l, f_max, l_opt, w)
-    # f_l' = f_l (ln f_l)': one exponential per muscle and step.
-    dfdl = f_ce * force_length_log_slope_kernel(l, l_opt, w) + passive_force_slope_kernel(
-        l, f_max, l_opt, w
-    )
-    dfdv = f_max * a * fl * force_velocity_slope_kernel(v, v_max)
-    return f_ce, f_pe, dfdl, dfdv
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _points(links, base, theta, heading, out):
-    """World positions (n_links + 1, 2, BLOCK) of the snout tip, every joint and the tail
-    tip, all lanes at once: the links' headings come from composing the joint rotations.
-    ``heading`` (2, BLOCK) is scratch."""
-    for b in range(BLOCK):
-        s, c = sin_cos_any(base[2, b])
-        heading[0, b] = c
-        heading[1, b] = s
-        out[0, 0, b] = base[0, b]
-        out[0, 1, b] = base[1, b]
-    for i in range(links.shape[0]):
-        length = links[i, LINK_LENGTH]
-        for b in range(BLOCK):
-            c = heading[0, b]
-            s = heading[1, b]
-            if i > 0:  # heading_i = heading_{i-1} - theta_{i-1}
-                st, ct = sin_cos(theta[i - 1, b])
-                c, s = c * ct + s * st, s * ct - c * st
-                heading[0, b] = c
-                heading[1, b] = s
-            out[i + 1, 0, b] = out[i, 0, b] - length * c
-            out[i + 1, 1, b] = out[i, 1, b] - length * s
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def _wave(wave, two_pi_f, t, j, b):
-    """Angle, rate and acceleration of joint j in lane b: A sin(2 pi f t - Phi)."""
-    amp = wave[j, 0, b]
-    s, c = sin_cos_any(two_pi_f * t - wave[j, 1, b])
-    return amp * s, amp * two_pi_f * c, -amp * two_pi_f**2 * s
-
-
 # Largest disagreement between the full step and the two half steps, as a fraction of
 # 1 + |joint velocity in rad/s|, for which the extrapolated step is combined.
 EXTRAPOLATION_TOLERANCE = 0.02
 # Largest gap between a BDF2 step's result and its extrapolated state, in the same units,
 # for which the next step is BDF2 again.
 BDF2_TOLERANCE = 0.5
-# Slots of the per-block state arrays. START holds y_n and PREV y_{n-1}; a stage writes
-# NEW. Extrapolation: the full step lands in NEW, the half steps in MID then END.
-# BDF2: MID holds the extrapolated state y*, END the history combination (q_hat, v_hat).
+# State slots (rows `THETA`, `THETAD`, `ACT`, `BASE`, `VB` + slot). START holds y_n and
+# PREV y_{n-1}; a stage writes NEW. Extrapolation: the full step lands in NEW, the half
+# steps in MID then END. BDF2: MID holds the extrapolated state y*, END the history
+# combination (q_hat, v_hat).
 START, NEW, MID, END, PREV = range(5)
 N_SLOTS = 5
 # Columns of a stage: the slot forces are evaluated at, the slot the update starts from
@@ -177,290 +160,370 @@ STAGES_BDF2_FIRST = np.array(
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _bdf2_predict(base, vb, theta, thetad, smooth, weight, lane_beta, dt):
+def _copy_rows(arena, first, stop, src, dst, count):
+    """Rows ``src`` .. ``src + count - 1`` into ``dst`` .. of records ``first`` .. ``stop - 1``."""
+    for i in range(first, stop):
+        for r_ in range(count):
+            for b in range(LANES):
+                arena[at(i, dst + r_) + b] = arena[at(i, src + r_) + b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _copy_state(arena, nj, src, dst):
+    """The head's pose and velocity and the joint angles and rates of slot ``src`` into
+    slot ``dst``."""
+    _copy_rows(arena, 0, 1, BASE + 3 * src, BASE + 3 * dst, 3)
+    _copy_rows(arena, 0, 1, VB + 3 * src, VB + 3 * dst, 3)
+    _copy_rows(arena, 1, nj + 1, THETA + src, THETA + dst, 1)
+    _copy_rows(arena, 1, nj + 1, THETAD + src, THETAD + dst, 1)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _bdf2_predict(arena, lane, nj, dt):
     """The evaluation state (slot MID) and the history combination (slot END) of every
-    lane's next step, from START and PREV, and its beta (``lane_beta``, s)."""
-    for b in range(BLOCK):
-        weight[b] = 1.0 if smooth[b] else 0.0
-        lane_beta[b] = dt - weight[b] * dt / 3.0
-    for b in range(BLOCK):
-        wb = weight[b]
-        phi = base[START, 2, b]
-        omega = vb[START, 0, b]
-        sm, cm = sin_cos_any(phi + 0.5 * dt * omega)
-        drift_x = dt * (cm * vb[START, 1, b] - sm * vb[START, 2, b])
-        drift_y = dt * (sm * vb[START, 1, b] + cm * vb[START, 2, b])
+    lane's next step, from START and PREV, and its beta (`L_LANE_BETA`, s): BDF2 where the
+    last step was smooth (weight 1), else one linearly implicit backward Euler step about
+    the constant-velocity prediction (weight 0, a restart). Written as blends so the lanes
+    vectorise."""
+    for b in range(LANES):
+        wb = lane[lane_at(L_SMOOTH) + b]
+        lane[lane_at(L_WEIGHT) + b] = wb
+        lane[lane_at(L_LANE_BETA) + b] = dt - wb * dt / 3.0
+    for r_ in range(3):
+        for b in range(LANES):
+            wb = lane[lane_at(L_WEIGHT) + b]
+            x_n = arena[at(0, BASE + 3 * START + r_) + b]
+            step = x_n - arena[at(0, BASE + 3 * PREV + r_) + b]
+            arena[at(0, BASE + 3 * END + r_) + b] = x_n + wb * step / 3.0
+            arena[at(0, BASE + 3 * MID + r_) + b] = x_n + wb * step
+            x_n = arena[at(0, VB + 3 * START + r_) + b]
+            step = x_n - arena[at(0, VB + 3 * PREV + r_) + b]
+            arena[at(0, VB + 3 * END + r_) + b] = x_n + wb * step / 3.0
+            arena[at(0, VB + 3 * MID + r_) + b] = x_n + wb * step
+    for b in range(LANES):
+        wb = lane[lane_at(L_WEIGHT) + b]
+        omega = arena[at(0, VB + 3 * START) + b]
+        sm, cm = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b] + 0.5 * dt * omega)
+        vx = arena[at(0, VB + 3 * START + 1) + b]
+        vy = arena[at(0, VB + 3 * START + 2) + b]
+        arena[at(0, BASE + 3 * MID) + b] += (1.0 - wb) * dt * (cm * vx - sm * vy)
+        arena[at(0, BASE + 3 * MID + 1) + b] += (1.0 - wb) * dt * (sm * vx + cm * vy)
+        arena[at(0, BASE + 3 * MID + 2) + b] += (1.0 - wb) * dt * omega
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            wb = lane[lane_at(L_WEIGHT) + b]
+            x_n = arena[at(i, THETA + START) + b]
+            v_n = arena[at(i, THETAD + START) + b]
+            step = x_n - arena[at(i, THETA + PREV) + b]
+            arena[at(i, THETA + END) + b] = x_n + wb * step / 3.0
+            arena[at(i, THETA + MID) + b] = x_n + wb * step + (1.0 - wb) * dt * v_n
+            step = v_n - arena[at(i, THETAD + PREV) + b]
+            arena[at(i, THETAD + END) + b] = v_n + wb * step / 3.0
+            arena[at(i, THETAD + MID) + b] = v_n + wb * step
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
+    """Slot ``ev`` into the evaluation rows (`TH_EVAL`, `THD_EVAL`, `VB_EVAL`); in the
+    prescribed mode the actuated joints take their wave at ``t`` first (and
+    `QDD_PRESCRIBED` its acceleration)."""
+    if prescribed_mode:
+        for j in range(na):
+            for b in range(LANES):
+                th, thd, qdd = wave(arena, two_pi_f, t, j, b)
+                arena[at(j + 1, THETA + ev) + b] = th
+                arena[at(j + 1, THETAD + ev) + b] = thd
+                arena[at(j + 1, QDD_PRESCRIBED) + b] = qdd
+    _copy_rows(arena, 1, nj + 1, THETA + ev, TH_EVAL, 1)
+    _copy_rows(arena, 1, nj + 1, THETAD + ev, THD_EVAL, 1)
+    _copy_rows(arena, 0, 1, VB + 3 * ev, VB_EVAL, 3)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _linearise(arena, lane, nj, hat):
+    """The joint torque at the new state (`TAU`), linearised about the evaluated one, and
+    the armature beta d + beta^2 k of the implicit terms."""
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            beta = lane[lane_at(L_BETA) + b]
+            th_hat = arena[at(i, THETA + hat) + b]
+            thd_hat = arena[at(i, THETAD + hat) + b]
+            stiff = arena[at(i, STIFF) + b]
+            damp = arena[at(i, DAMP) + b]
+            predicted = th_hat + beta * thd_hat - arena[at(i, TH_EVAL) + b]
+            arena[at(i, TAU) + b] = (
+                arena[at(i, TAU_PHYS) + b]
+                - stiff * predicted
+                - damp * (thd_hat - arena[at(i, THD_EVAL) + b])
+            )
+            arena[at(i, ARMATURE) + b] = beta * damp + beta * beta * stiff
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _update(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_new):
+    """Slot ``dst`` from slot ``hat`` and the solve: velocities first, then positions with
+    the new velocities. The head's velocity is turned into the world at the heading
+    ``turn_fraction`` of the way through the step's rotation; prescribed joints take their
+    wave at ``t_new``."""
+    for b in range(LANES):
+        beta = lane[lane_at(L_BETA) + b]
         for r_ in range(3):
-            x_n = base[START, r_, b]
-            step = x_n - base[PREV, r_, b]
-            base[END, r_, b] = x_n + wb * step / 3.0
-            base[MID, r_, b] = x_n + wb * step
-            x_n = vb[START, r_, b]
-            step = x_n - vb[PREV, r_, b]
-            vb[END, r_, b] = x_n + wb * step / 3.0
-            vb[MID, r_, b] = x_n + wb * step
-        base[MID, 0, b] += (1.0 - wb) * drift_x
-        base[MID, 1, b] += (1.0 - wb) * drift_y
-        base[MID, 2, b] += (1.0 - wb) * dt * omega
-    for j in range(theta.shape[1]):
-        for b in range(BLOCK):
-            wb = weight[b]
-            x_n = theta[START, j, b]
-            v_n = thetad[START, j, b]
-            step = x_n - theta[PREV, j, b]
-            theta[END, j, b] = x_n + wb * step / 3.0
-            theta[MID, j, b] = x_n + wb * step + (1.0 - wb) * dt * v_n
-            step = v_n - thetad[PREV, j, b]
-            thetad[END, j, b] = v_n + wb * step / 3.0
-            thetad[MID, j, b] = v_n + wb * step
+            arena[at(0, VB + 3 * dst + r_) + b] = (
+                arena[at(0, VB + 3 * hat + r_) + b] + beta * arena[at(0, BASE_ACC + r_) + b]
+            )
+        omega = arena[at(0, VB + 3 * dst) + b]
+        vx = arena[at(0, VB + 3 * dst + 1) + b]
+        vy = arena[at(0, VB + 3 * dst + 2) + b]
+        sm, cm = sin_cos_any(arena[at(0, BASE + 3 * hat + 2) + b] + turn_fraction * beta * omega)
+        arena[at(0, BASE + 3 * dst) + b] = arena[at(0, BASE + 3 * hat) + b] + beta * (
+            cm * vx - sm * vy
+        )
+        arena[at(0, BASE + 3 * dst + 1) + b] = arena[at(0, BASE + 3 * hat + 1) + b] + beta * (
+            sm * vx + cm * vy
+        )
+        arena[at(0, BASE + 3 * dst + 2) + b] = arena[at(0, BASE + 3 * hat + 2) + b] + beta * omega
+    for j in range(nj):
+        i = j + 1
+        if prescribed[j]:
+            for b in range(LANES):
+                th, thd, _ = wave(arena, two_pi_f, t_new, j, b)
+                arena[at(i, THETA + dst) + b] = th
+                arena[at(i, THETAD + dst) + b] = thd
+        else:
+            for b in range(LANES):
+                beta = lane[lane_at(L_BETA) + b]
+                thd = arena[at(i, THETAD + hat) + b] + beta * arena[at(i, THETADD) + b]
+                arena[at(i, THETAD + dst) + b] = thd
+                arena[at(i, THETA + dst) + b] = arena[at(i, THETA + hat) + b] + beta * thd
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _activate(
-    act_from,
-    act_to,
-    stim,
-    table,
-    i_row,
-    i_next,
-    frac,
-    onsets,
-    duty,
-    lag_b,
-    t_stim,
-    frequency,
-    amplitude,
-    stim_bursts,
-    euler_activation,
-    h_act,
-):
-    """Stimulation ``stim`` at ``t_stim`` (the reconstructed bursts, or the table
-    interpolated between rows ``i_row`` and ``i_next``) and the activation after ``h_act``
-    s (exact update, the stimulation held), from ``act_from`` into ``act_to``."""
-    for j in range(act_from.shape[0]):
-        for s in range(2):
-            u_table = (1.0 - frac) * table[i_row, j, s] + frac * table[i_next, j, s]
-            onset = onsets[j, s]
-            duty_j = duty[j]
-            for b in range(BLOCK):
-                u_burst = half_sine_burst_kernel(
-                    t_stim - lag_b[b], frequency, onset, duty_j, amplitude
-                )
-                u = u_burst if stim_bursts else u_table
-                stim[j, s, b] = u
-                a = act_from[j, s, b]
-                a_euler = activation_step_euler_kernel(a, u, h_act, B_ACTIVATION, T_ACTIVATION)
-                a_exact = activation_step_exact_kernel(a, u, h_act, B_ACTIVATION, T_ACTIVATION)
-                act_to[j, s, b] = a_euler if euler_activation else a_exact
+def _extrapolate_rows(arena, lane, first, stop, half, full, dst):
+    """Row ``dst`` = 2 ``half`` - ``full`` (Richardson) in lanes flagged `L_COMBINE`, else
+    ``half``, in records ``first`` .. ``stop - 1``."""
+    for i in range(first, stop):
+        for b in range(LANES):
+            y_half = arena[at(i, half) + b]
+            y_full = arena[at(i, full) + b]
+            combined = 2.0 * y_half - y_full
+            arena[at(i, dst) + b] = combined if lane[lane_at(L_COMBINE) + b] != 0.0 else y_half
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _joint_torques(
-    mode,
-    joints,
-    gains,
-    na,
-    th,
-    thd,
-    act,
-    work,
-    arm_r,
-    f_max,
-    l_opt,
-    w,
-    v_rel,
-    wave_b,
-    two_pi_f,
-    t,
-    use_fd,
-    beta,
-    l_prev,
-    lengths,
-    vel,
-    force,
-    f_active,
-    act_used,
-    tau_phys,
-    stiff,
-    damp,
-):
-    """Joint torques ``tau_phys`` (N*m) at the joint state (th, thd), whose
-    `joint_rotations` ``work`` holds, with the activation ``act`` (na, 2, BLOCK); and the
-    damping ``damp`` and stiffness ``stiff`` treated implicitly: springs, dampers, stops,
-    and the muscles (their lengths, velocities and forces are kept) or the PD controller."""
-    for j in range(th.shape[0]):
-        k_spring = joints[j, JOINT_STIFFNESS]
-        b_joint = joints[j, JOINT_DAMPING]
-        limit = joints[j, JOINT_LIMIT]
-        k_stop = joints[j, JOINT_LIMIT_STIFFNESS]
-        b_stop = joints[j, JOINT_LIMIT_DAMPING]
-        for b in range(BLOCK):
-            # Mechanical stop: a stiff spring and damper beyond the joint's range.
-            excess = abs(th[j, b]) - limit
-            beyond = excess > 0.0
-            stop = math.copysign(k_stop * excess, th[j, b]) + b_stop * thd[j, b]
-            tau_phys[j, b] = -k_spring * th[j, b] - b_joint * thd[j, b] - (stop if beyond else 0.0)
-            stiff[j, b] = k_spring + (k_stop if beyond else 0.0)
-            damp[j, b] = b_joint + (b_stop if beyond else 0.0)
-        if j < na and mode == MODE_MUSCLE:
-            d = joints[j, JOINT_REST_LENGTH]
-            for b in range(BLOCK):
-                r = arm_r[j, b]
-                tan_h = -work[j + 1, W_SIN, b] / (1.0 + work[j + 1, W_COS, b])
-                sec2 = 1.0 + tan_h * tan_h
-                l_left = d - r * tan_h
-                l_right = d + r * tan_h
-                lengths[j, 0, b] = l_left
-                lengths[j, 1, b] = l_right
-                v_analytic = 0.5 * r * sec2 * thd[j, b]
-                v_left = (l_prev[j, 0, b] - l_left) / beta[b] if use_fd else v_analytic
-                v_right = (l_prev[j, 1, b] - l_right) / beta[b] if use_fd else -v_analytic
-                vel[j, 0, b] = v_left
-                vel[j, 1, b] = v_right
-                l_prev[j, 0, b] = l_left
-                l_prev[j, 1, b] = l_right
-                a_left = act[j, 0, b]
-                a_right = act[j, 1, b]
-                act_used[j, 0, b] = a_left
-                act_used[j, 1, b] = a_right
-                fl_ce, fl_pe, dl_dl, dl_dv = _muscle(
-                    a_left, l_left, v_left, f_max[j, b], l_opt[j, b], w, v_rel
-                )
-                fr_ce, fr_pe, dr_dl, dr_dv = _muscle(
-                    a_right, l_right, v_right, f_max[j, b], l_opt[j, b], w, v_rel
-                )
-                f_active[j, 0, b] = fl_ce
-                f_active[j, 1, b] = fr_ce
-                force[j, 0, b] = fl_ce + fl_pe
-                force[j, 1, b] = fr_ce + fr_pe
-                arm2 = 0.25 * r * r * sec2
-                tau_phys[j, b] += 0.5 * r * (fl_ce + fl_pe - fr_ce - fr_pe)
-                # Only a positive stiffness is treated implicitly (max() is a call).
-                k_muscle = arm2 * (dl_dl + dr_dl)
-                stiff[j, b] += k_muscle if k_muscle > 0.0 else 0.0
-                damp[j, b] -= arm2 * (dl_dv + dr_dv)
-        elif j < na and mode == MODE_PD:
-            for b in range(BLOCK):
-                target, target_rate, _ = _wave(wave_b, two_pi_f, t, j, b)
-                tau_phys[j, b] += gains[j, 0] * (target - th[j, b]) + gains[j, 1] * (
-                    target_rate - thd[j, b]
-                )
-                stiff[j, b] += gains[j, 0]
-                damp[j, b] += gains[j, 1]
+def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
+    """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
+    stopped being finite are marked and restarted from rest."""
+    final = END if integrator == INTEGRATOR_EXTRAPOLATED else NEW
+    if integrator == INTEGRATOR_BDF2:
+        # A BDF2 step is smooth when it lands near its extrapolated state; after one that
+        # is not (a muscle crossing the kink of its force-velocity curve, a stop engaging),
+        # the history would carry the jump on: restart.
+        for b in range(LANES):
+            smooth = lane[lane_at(L_SMOOTH) + b]
+            lane[lane_at(L_WAS_SMOOTH) + b] = smooth if k > 0 else 0.0
+            lane[lane_at(L_SMOOTH) + b] = 1.0
+        for i in range(1, nj + 1):
+            for b in range(LANES):
+                thd_new = arena[at(i, THETAD + NEW) + b]
+                gap = abs(thd_new - arena[at(i, THETAD + MID) + b])
+                rough = gap > BDF2_TOLERANCE * (1.0 + abs(thd_new))
+                if rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0:
+                    lane[lane_at(L_SMOOTH) + b] = 0.0
+        _copy_state(arena, nj, START, PREV)
+    if integrator == INTEGRATOR_EXTRAPOLATED:
+        # Where the two solutions disagree by far more than a smooth step allows (a muscle
+        # crossing the kink of its force-velocity curve, a stop engaging), extrapolating
+        # would amplify the disagreement: keep the two half steps.
+        for b in range(LANES):
+            lane[lane_at(L_COMBINE) + b] = 1.0
+        for i in range(1, nj + 1):
+            for b in range(LANES):
+                thd_half = arena[at(i, THETAD + END) + b]
+                gap = abs(thd_half - arena[at(i, THETAD + NEW) + b])
+                if gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thd_half)):
+                    lane[lane_at(L_COMBINE) + b] = 0.0
+        for r_ in range(3):
+            _extrapolate_rows(
+                arena, lane, 0, 1, BASE + 3 * END + r_, BASE + 3 * NEW + r_, BASE + 3 * START + r_
+            )
+            _extrapolate_rows(
+                arena, lane, 0, 1, VB + 3 * END + r_, VB + 3 * NEW + r_, VB + 3 * START + r_
+            )
+        _extrapolate_rows(arena, lane, 1, nj + 1, THETA + END, THETA + NEW, THETA + START)
+        _extrapolate_rows(arena, lane, 1, nj + 1, THETAD + END, THETAD + NEW, THETAD + START)
+    else:
+        _copy_state(arena, nj, final, START)
+    _copy_rows(arena, 1, na + 1, ACT + 2 * final, ACT + 2 * START, 2)
+    for b in range(LANES):
+        x = arena[at(0, BASE + 3 * START) + b]
+        y = arena[at(0, BASE + 3 * START + 1) + b]
+        lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            th = arena[at(i, THETA + START) + b]
+            if not (math.isfinite(th) and abs(th) < math.pi):
+                lane[lane_at(L_FINITE) + b] = 0.0
+    for b in range(BLOCK):
+        if ok[b] and lane[lane_at(L_FINITE) + b] == 0.0:
+            ok[b] = False
+            failed_at[b] = rec
+            # Restart the lane from rest so its numbers stay harmless; its records from
+            # here on are overwritten with NaN at the end.
+            for slot in (START, PREV):
+                for r_ in range(3):
+                    arena[at(0, BASE + 3 * slot + r_) + b] = 0.0
+                    arena[at(0, VB + 3 * slot + r_) + b] = 0.0
+                for i in range(1, nj + 1):
+                    arena[at(i, THETA + slot) + b] = 0.0
+                    arena[at(i, THETAD + slot) + b] = 0.0
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _energy_rates(
-    model,
-    stim,
-    act,
-    lengths,
-    vel,
-    f_active,
-    force,
-    f_max,
-    l_opt,
-    w,
-    v_rel,
-    slow_fraction,
-    clamp,
-    energy_h,
-    erate,
-    energy,
-):
-    """Metabolic rate ``erate`` (W) of every muscle; ``energy`` += rate * ``energy_h``."""
-    for j in range(act.shape[0]):
-        for s in range(2):
-            for b in range(BLOCK):
-                rates = metabolic_rate_kernel(
-                    model,
-                    stim[j, s, b],
-                    act[j, s, b],
-                    lengths[j, s, b],
-                    vel[j, s, b],
-                    f_active[j, s, b],
-                    force[j, s, b],
-                    f_max[j, b],
-                    l_opt[j, b],
-                    w,
-                    v_rel,
-                    slow_fraction,
-                    clamp,
-                )
-                erate[j, s, b] = rates[3]
-                energy[j, s, b] += rates[3] * energy_h
+def _points(links, arena, lane):
+    """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
+    every joint and the tail tip in slot START: the links' headings come from composing
+    the joint rotations."""
+    for b in range(LANES):
+        s, c = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
+        lane[lane_at(L_HEAD_COS) + b] = c
+        lane[lane_at(L_HEAD_SIN) + b] = s
+        arena[at(0, POINT_X) + b] = arena[at(0, BASE + 3 * START) + b]
+        arena[at(0, POINT_Y) + b] = arena[at(0, BASE + 3 * START + 1) + b]
+    for i in range(links.shape[0]):
+        length = links[i, LINK_LENGTH]
+        for b in range(LANES):
+            c = lane[lane_at(L_HEAD_COS) + b]
+            s = lane[lane_at(L_HEAD_SIN) + b]
+            if i > 0:  # heading_i = heading_{i-1} - theta_{i-1}
+                st, ct = sin_cos(arena[at(i, THETA + START) + b])
+                c, s = c * ct + s * st, s * ct - c * st
+                lane[lane_at(L_HEAD_COS) + b] = c
+                lane[lane_at(L_HEAD_SIN) + b] = s
+            arena[at(i + 1, POINT_X) + b] = arena[at(i, POINT_X) + b] - length * c
+            arena[at(i + 1, POINT_Y) + b] = arena[at(i, POINT_Y) + b] - length * s
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _record(
-    p0,
-    n_particles,
-    rec,
-    links,
-    base,
-    vb,
-    theta,
-    thetad,
-    tau_phys,
-    act_used,
-    lengths,
-    vel,
-    force,
-    erate,
-    heading,
-    points,
-    out_base,
-    out_base_vel,
-    out_theta,
-    out_thetad,
-    out_points,
-    out_act,
-    out_len,
-    out_vel,
-    out_force,
-    out_torque,
-    out_energy_rate,
-):
-    """Write the state (base, vb, theta, thetad: one slot) and the forces of record ``rec``
-    for the block's particles p0 .. p0 + BLOCK - 1 that exist."""
-    nj = theta.shape[0]
-    _points(links, base, theta, heading, points)
+def _record(p0, n_particles, rec, links, arena, lane, outputs):
+    """Write the state of slot START and the last force evaluation as record ``rec`` of
+    the block's particles p0 .. p0 + BLOCK - 1 that exist. ``outputs`` holds the `rollout`'s
+    ``out_base`` .. ``out_energy_rate``."""
+    (
+        out_base,
+        out_base_vel,
+        out_theta,
+        out_thetad,
+        out_points,
+        out_act,
+        out_len,
+        out_vel,
+        out_force,
+        out_torque,
+        out_energy_rate,
+    ) = outputs
+    nj = out_theta.shape[2]
+    _points(links, arena, lane)
     for b in range(BLOCK):
         p = p0 + b
         if p >= n_particles:
             continue
-        for i in range(points.shape[0]):
-            out_points[p, rec, i, 0] = points[i, 0, b]
-            out_points[p, rec, i, 1] = points[i, 1, b]
-        s0, c0 = sin_cos_any(base[2, b])
-        out_base_vel[p, rec, 0] = c0 * vb[1, b] - s0 * vb[2, b]
-        out_base_vel[p, rec, 1] = s0 * vb[1, b] + c0 * vb[2, b]
-        out_base_vel[p, rec, 2] = vb[0, b]
+        for i in range(nj + 2):
+            out_points[p, rec, i, 0] = arena[at(i, POINT_X) + b]
+            out_points[p, rec, i, 1] = arena[at(i, POINT_Y) + b]
+        s0, c0 = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
+        vx = arena[at(0, VB + 3 * START + 1) + b]
+        vy = arena[at(0, VB + 3 * START + 2) + b]
+        out_base_vel[p, rec, 0] = c0 * vx - s0 * vy
+        out_base_vel[p, rec, 1] = s0 * vx + c0 * vy
+        out_base_vel[p, rec, 2] = arena[at(0, VB + 3 * START) + b]
         for r_ in range(3):
-            out_base[p, rec, r_] = base[r_, b]
+            out_base[p, rec, r_] = arena[at(0, BASE + 3 * START + r_) + b]
         for j in range(nj):
-            out_theta[p, rec, j] = theta[j, b]
-            out_thetad[p, rec, j] = thetad[j, b]
-            out_torque[p, rec, j] = tau_phys[j, b]
+            out_theta[p, rec, j] = arena[at(j + 1, THETA + START) + b]
+            out_thetad[p, rec, j] = arena[at(j + 1, THETAD + START) + b]
+            out_torque[p, rec, j] = arena[at(j + 1, TAU_PHYS) + b]
         if out_act.shape[1] > 0:
-            for j in range(act_used.shape[0]):
+            for j in range(out_act.shape[2]):
                 for s in range(2):
-                    out_act[p, rec, j, s] = act_used[j, s, b]
-                    out_len[p, rec, j, s] = lengths[j, s, b]
-                    out_vel[p, rec, j, s] = vel[j, s, b]
-                    out_force[p, rec, j, s] = force[j, s, b]
-                    out_energy_rate[p, rec, j, s] = erate[j, s, b]
+                    out_act[p, rec, j, s] = arena[at(j + 1, ACT_USED + s) + b]
+                    out_len[p, rec, j, s] = arena[at(j + 1, LENGTH + s) + b]
+                    out_vel[p, rec, j, s] = arena[at(j + 1, VELOCITY + s) + b]
+                    out_force[p, rec, j, s] = arena[at(j + 1, FORCE + s) + b]
+                    out_energy_rate[p, rec, j, s] = arena[at(j + 1, ENERGY_RATE + s) + b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _load_block(arena, lane, p_first, n_particles, joints, muscles, time_lag, wave_in, q0, v0, a0):
+    """The initial state and parameters of the block's particles into slots START and
+    PREV (lanes past the last particle repeat it)."""
+    nj = joints.shape[0]
+    na = muscles.shape[1]
+    for b in range(BLOCK):
+        p = min(p_first + b, n_particles - 1)
+        phi = q0[p, 2]
+        for r_ in range(3):
+            arena[at(0, BASE + 3 * START + r_) + b] = q0[p, r_]
+        arena[at(0, VB + 3 * START) + b] = v0[p, 2]
+        arena[at(0, VB + 3 * START + 1) + b] = math.cos(phi) * v0[p, 0] + math.sin(phi) * v0[p, 1]
+        arena[at(0, VB + 3 * START + 2) + b] = -math.sin(phi) * v0[p, 0] + math.cos(phi) * v0[p, 1]
+        for j in range(nj):
+            arena[at(j + 1, THETA + START) + b] = q0[p, 3 + j]
+            arena[at(j + 1, THETAD + START) + b] = v0[p, 3 + j]
+        for j in range(na):
+            i = j + 1
+            arena[at(i, F_MAX) + b] = muscles[p, j, MUSCLE_F_MAX]
+            arena[at(i, L_OPT) + b] = muscles[p, j, MUSCLE_L_OPT]
+            r = muscles[p, j, MUSCLE_R]
+            arena[at(i, ARM_R) + b] = r
+            arena[at(i, WAVE_AMP) + b] = wave_in[p, j, 0]
+            arena[at(i, WAVE_PHASE) + b] = wave_in[p, j, 1]
+            for s in range(2):
+                arena[at(i, ACT + 2 * START + s) + b] = a0[p, j, s]
+            # The muscle lengths before the first step, for finite-difference velocities.
+            tan_h = math.tan(0.5 * q0[p, 3 + j])
+            arena[at(i, LENGTH_PREV) + b] = joints[j, JOINT_REST_LENGTH] - r * tan_h
+            arena[at(i, LENGTH_PREV + 1) + b] = joints[j, JOINT_REST_LENGTH] + r * tan_h
+        lane[lane_at(L_LAG) + b] = time_lag[p]
+    # A restart blends in the previous state with weight zero: it must be finite.
+    _copy_state(arena, nj, START, PREV)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _forces(
+    mode,
+    joints,
+    gains,
+    na,
+    arena,
+    lane,
+    prescribed,
+    w,
+    v_rel,
+    two_pi_f,
+    t,
+    use_fd,
+    energy_model,
+    slow_fraction,
+    clamp,
+    energy_h,
+):
+    """`joint_rotations` and `joint_torques` at the evaluation rows; in the prescribed mode
+    the torque the last solve found (`TAU_OUT`) stands for the actuated joints' torque;
+    muscle energy rates where an energy model is chosen (``energy_model`` >= 0)."""
+    nj = joints.shape[0]
+    joint_rotations(arena, nj)
+    joint_torques(mode, joints, gains, na, arena, lane, w, v_rel, two_pi_f, t, use_fd)
+    if mode == MODE_MUSCLE and energy_model >= 0:
+        energy_rates(energy_model, na, arena, w, v_rel, slow_fraction, clamp, energy_h)
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def rollout(
     links,
     joints,
-    quad_s,
-    quad_w,
     muscles,
     time_lag,
-    wave,
+    wave_in,
     onsets,
     duty,
     table,
@@ -511,8 +574,22 @@ def rollout(
     frequency = fset[F_FREQUENCY]
     amplitude = fset[F_AMPLITUDE]
     two_pi_f = 2.0 * math.pi * fset[F_WAVE_FREQUENCY]
+    slow_fraction = fset[F_SLOW_FRACTION]
     n_rec = out_base.shape[1]
     n_table = table.shape[0]
+    outputs = (
+        out_base,
+        out_base_vel,
+        out_theta,
+        out_thetad,
+        out_points,
+        out_act,
+        out_len,
+        out_vel,
+        out_force,
+        out_torque,
+        out_energy_rate,
+    )
     if integrator == INTEGRATOR_EXTRAPOLATED:
         stages_first = STAGES_EXTRAPOLATED
         stages_next = STAGES_EXTRAPOLATED
@@ -522,442 +599,146 @@ def rollout(
     else:
         stages_first = STAGES_EULER
         stages_next = STAGES_EULER
+    prescribed_mode = mode == MODE_PRESCRIBED
+    prescribed = np.zeros(nj, dtype=np.bool_)
+    if prescribed_mode:
+        prescribed[:na] = True
     n_blocks = (n_particles + BLOCK - 1) // BLOCK
     for blk in prange(n_blocks):
-        # Lanes past the last particle repeat it and are not written out.
-        lane_p = np.empty(BLOCK, dtype=np.int64)
-        for b in range(BLOCK):
-            lane_p[b] = min(blk * BLOCK + b, n_particles - 1)
-        base = np.empty((N_SLOTS, 3, BLOCK))
-        vb = np.empty((N_SLOTS, 3, BLOCK))
-        theta = np.empty((N_SLOTS, nj, BLOCK))
-        thetad = np.empty((N_SLOTS, nj, BLOCK))
-        act = np.empty((N_SLOTS, na, 2, BLOCK))
-        f_max = np.empty((na, BLOCK))
-        l_opt = np.empty((na, BLOCK))
-        arm_r = np.empty((na, BLOCK))
-        wave_b = np.empty((na, 2, BLOCK))
-        lag_b = np.empty(BLOCK)
-        for b in range(BLOCK):
-            p = lane_p[b]
-            phi = q0[p, 2]
-            for r_ in range(3):
-                base[START, r_, b] = q0[p, r_]
-            vb[START, 0, b] = v0[p, 2]
-            vb[START, 1, b] = math.cos(phi) * v0[p, 0] + math.sin(phi) * v0[p, 1]
-            vb[START, 2, b] = -math.sin(phi) * v0[p, 0] + math.cos(phi) * v0[p, 1]
-            for j in range(nj):
-                theta[START, j, b] = q0[p, 3 + j]
-                thetad[START, j, b] = v0[p, 3 + j]
-            for j in range(na):
-                f_max[j, b] = muscles[p, j, MUSCLE_F_MAX]
-                l_opt[j, b] = muscles[p, j, MUSCLE_L_OPT]
-                arm_r[j, b] = muscles[p, j, MUSCLE_R]
-                wave_b[j, 0, b] = wave[p, j, 0]
-                wave_b[j, 1, b] = wave[p, j, 1]
-                for s in range(2):
-                    act[START, j, s, b] = a0[p, j, s]
-            lag_b[b] = time_lag[p]
-            # A restart blends in the previous state with weight zero: it must be finite.
-            for r_ in range(3):
-                base[PREV, r_, b] = base[START, r_, b]
-                vb[PREV, r_, b] = vb[START, r_, b]
-            for j in range(nj):
-                theta[PREV, j, b] = theta[START, j, b]
-                thetad[PREV, j, b] = thetad[START, j, b]
-        stim = np.zeros((na, 2, BLOCK))
-        act_used = np.zeros((na, 2, BLOCK))
-        lengths = np.zeros((na, 2, BLOCK))
-        l_prev = np.empty((na, 2, BLOCK))
-        vel = np.zeros((na, 2, BLOCK))
-        force = np.zeros((na, 2, BLOCK))
-        f_active = np.zeros((na, 2, BLOCK))
-        erate = np.zeros((na, 2, BLOCK))
-        energy = np.zeros((na, 2, BLOCK))
-        tau = np.zeros((nj, BLOCK))
-        tau_phys = np.zeros((nj, BLOCK))
-        armature = np.zeros((nj, BLOCK))
-        stiff = np.zeros((nj, BLOCK))
-        damp = np.zeros((nj, BLOCK))
-        prescribed = np.zeros(nj, dtype=np.bool_)
-        if mode == MODE_PRESCRIBED:
-            prescribed[:na] = True
-        qdd_presc = np.zeros((nj, BLOCK))
-        work = np.zeros((n_links, WORK_ROWS, BLOCK))
-        base_acc = np.empty((3, BLOCK))
-        thetadd = np.empty((nj, BLOCK))
-        tau_out = np.empty((nj, BLOCK))
-        points = np.empty((n_links + 1, 2, BLOCK))
-        heading = np.empty((2, BLOCK))
+        p_first = blk * BLOCK
+        arena = new_arena(n_links)
+        lane = np.zeros(LANE_ROWS * BLOCK)
+        _load_block(
+            arena, lane, p_first, n_particles, joints, muscles, time_lag, wave_in, q0, v0, a0
+        )
         ok = np.ones(BLOCK, dtype=np.bool_)
-        beta = np.empty(BLOCK)
-        lane_beta = np.empty(BLOCK)
-        weight = np.empty(BLOCK)
-        smooth = np.zeros(BLOCK, dtype=np.bool_)
         failed_at = np.full(BLOCK, n_rec, dtype=np.int64)
-        for j in range(na):
-            for b in range(BLOCK):
-                tan_h = math.tan(0.5 * theta[START, j, b])
-                l_prev[j, 0, b] = joints[j, JOINT_REST_LENGTH] - arm_r[j, b] * tan_h
-                l_prev[j, 1, b] = joints[j, JOINT_REST_LENGTH] + arm_r[j, b] * tan_h
         rec = 0
         for k in range(n_steps + 1):
             stages = stages_first if k == 0 else stages_next
+            recording = k % record_every == 0 or k == n_steps
             if integrator == INTEGRATOR_BDF2 and k > 0:
                 # The step's forces were evaluated at a prediction of y_k: the recorded ones
                 # are those of y_k itself (the prescribed torque stays the predicted one's).
-                if k % record_every == 0 or k == n_steps:
-                    joint_rotations(theta[START], work)
-                    _joint_torques(
+                if recording:
+                    _evaluated_state(arena, nj, na, START, False, two_pi_f, k * dt)
+                    _copy_rows(arena, 1, na + 1, ACT + 2 * START, ACT_EVAL, 2)
+                    _forces(
                         mode,
                         joints,
                         gains,
                         na,
-                        theta[START],
-                        thetad[START],
-                        act[START],
-                        work,
-                        arm_r,
-                        f_max,
-                        l_opt,
+                        arena,
+                        lane,
+                        prescribed,
                         w,
                         v_rel,
-                        wave_b,
                         two_pi_f,
                         k * dt,
                         False,
-                        beta,
-                        l_prev,
-                        lengths,
-                        vel,
-                        force,
-                        f_active,
-                        act_used,
-                        tau_phys,
-                        stiff,
-                        damp,
+                        energy_model,
+                        slow_fraction,
+                        clamp,
+                        0.0,
                     )
-                    if mode == MODE_PRESCRIBED:
-                        for j in range(na):
-                            for b in range(BLOCK):
-                                tau_phys[j, b] = tau_out[j, b]
-                    if mode == MODE_MUSCLE and energy_model >= 0:
-                        _energy_rates(
-                            energy_model,
-                            stim,
-                            act_used,
-                            lengths,
-                            vel,
-                            f_active,
-                            force,
-                            f_max,
-                            l_opt,
-                            w,
-                            v_rel,
-                            fset[F_SLOW_FRACTION],
-                            clamp,
-                            0.0,
-                            erate,
-                            energy,
-                        )
-                    _record(
-                        blk * BLOCK,
-                        n_particles,
-                        rec,
-                        links,
-                        base[START],
-                        vb[START],
-                        theta[START],
-                        thetad[START],
-                        tau_phys,
-                        act_used,
-                        lengths,
-                        vel,
-                        force,
-                        erate,
-                        heading,
-                        points,
-                        out_base,
-                        out_base_vel,
-                        out_theta,
-                        out_thetad,
-                        out_points,
-                        out_act,
-                        out_len,
-                        out_vel,
-                        out_force,
-                        out_torque,
-                        out_energy_rate,
-                    )
+                    if prescribed_mode:
+                        _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
+                    _record(p_first, n_particles, rec, links, arena, lane, outputs)
                     rec += 1
                 if k == n_steps:
                     break
             if integrator == INTEGRATOR_BDF2:
-                # Per lane: BDF2 where the last step was smooth (weight 1), else one
-                # linearly implicit backward Euler step about the constant-velocity
-                # prediction (weight 0, a restart). Written as blends so the lanes vectorise.
-                _bdf2_predict(base, vb, theta, thetad, smooth, weight, lane_beta, dt)
+                _bdf2_predict(arena, lane, nj, dt)
             for stage in range(stages.shape[0]):
                 ev = int(stages[stage, S_EVAL])
                 hat = int(stages[stage, S_HAT])
                 dst = int(stages[stage, S_DST])
                 src_act = int(stages[stage, S_ACT])
                 lane_beta_stage = stages[stage, S_LANE_BETA] != 0.0
-                for b in range(BLOCK):
-                    beta[b] = lane_beta[b] if lane_beta_stage else stages[stage, S_BETA] * dt
+                for b in range(LANES):
+                    own = lane[lane_at(L_LANE_BETA) + b]
+                    lane[lane_at(L_BETA) + b] = (
+                        own if lane_beta_stage else stages[stage, S_BETA] * dt
+                    )
                 t = (k + stages[stage, S_T_EVAL]) * dt
                 t_stim = (k + stages[stage, S_T_STIM]) * dt
-                t_new = (k + stages[stage, S_T_NEW]) * dt
-                h_act = stages[stage, S_H_ACT] * dt
-                turn_fraction = stages[stage, S_HEADING]
-                use_fd = velocity_fd and k > 0
                 energy_h = stages[stage, S_ENERGY] * dt
-                th = theta[ev]
-                thd = thetad[ev]
-                if mode == MODE_PRESCRIBED:
-                    for j in range(na):
-                        for b in range(BLOCK):
-                            th[j, b], thd[j, b], qdd_presc[j, b] = _wave(wave_b, two_pi_f, t, j, b)
-                joint_rotations(th, work)
+                _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t)
                 # Stimulation and activation (exact update, the stimulation held over the
                 # activation's step). A table is interpolated linearly between its samples.
-                row = k + stages[stage, S_T_STIM]
-                i_row = min(int(row), n_table - 1)
-                i_next = min(i_row + 1, n_table - 1)
-                frac = row - int(row)
+                _copy_rows(arena, 1, na + 1, ACT + 2 * src_act, ACT_EVAL, 2)
                 if mode == MODE_MUSCLE:
-                    _activate(
-                        act[src_act],
-                        act[dst],
-                        stim,
+                    row = k + stages[stage, S_T_STIM]
+                    i_row = min(int(row), n_table - 1)
+                    activate(
+                        arena,
+                        lane,
+                        na,
                         table,
                         i_row,
-                        i_next,
-                        frac,
+                        min(i_row + 1, n_table - 1),
+                        row - int(row),
                         onsets,
                         duty,
-                        lag_b,
                         t_stim,
                         frequency,
                         amplitude,
                         stim_bursts,
                         euler_activation,
-                        h_act,
+                        stages[stage, S_H_ACT] * dt,
                     )
-                else:
-                    for j in range(na):
-                        for s in range(2):
-                            for b in range(BLOCK):
-                                act[dst, j, s, b] = act[src_act, j, s, b]
-                _joint_torques(
+                _copy_rows(arena, 1, na + 1, ACT_EVAL, ACT + 2 * dst, 2)
+                needs_rates = energy_h > 0.0 or stages[stage, S_RECORD] != 0.0
+                _forces(
                     mode,
                     joints,
                     gains,
                     na,
-                    th,
-                    thd,
-                    act[dst],
-                    work,
-                    arm_r,
-                    f_max,
-                    l_opt,
+                    arena,
+                    lane,
+                    prescribed,
                     w,
                     v_rel,
-                    wave_b,
                     two_pi_f,
                     t,
-                    use_fd,
-                    beta,
-                    l_prev,
-                    lengths,
-                    vel,
-                    force,
-                    f_active,
-                    act_used,
-                    tau_phys,
-                    stiff,
-                    damp,
+                    velocity_fd and k > 0,
+                    energy_model if needs_rates else -1,
+                    slow_fraction,
+                    clamp,
+                    energy_h,
                 )
-                # The joint torque at the new state, linearised about the evaluated one.
-                for j in range(nj):
-                    for b in range(BLOCK):
-                        predicted = theta[hat, j, b] + beta[b] * thetad[hat, j, b] - th[j, b]
-                        tau[j, b] = (
-                            tau_phys[j, b]
-                            - stiff[j, b] * predicted
-                            - damp[j, b] * (thetad[hat, j, b] - thd[j, b])
-                        )
-                        armature[j, b] = beta[b] * damp[j, b] + beta[b] * beta[b] * stiff[j, b]
-                needs_rates = energy_h > 0.0 or stages[stage, S_RECORD] != 0.0
-                if mode == MODE_MUSCLE and energy_model >= 0 and needs_rates:
-                    _energy_rates(
-                        energy_model,
-                        stim,
-                        act_used,
-                        lengths,
-                        vel,
-                        f_active,
-                        force,
-                        f_max,
-                        l_opt,
-                        w,
-                        v_rel,
-                        fset[F_SLOW_FRACTION],
-                        clamp,
-                        energy_h,
-                        erate,
-                        energy,
-                    )
-                accelerations(
-                    links,
-                    quad_s,
-                    quad_w,
-                    vb[ev],
-                    thd,
-                    tau,
-                    armature,
-                    prescribed,
-                    qdd_presc,
-                    work,
-                    base_acc,
-                    thetadd,
-                    tau_out,
-                )
-                if mode == MODE_PRESCRIBED:
-                    for j in range(na):
-                        for b in range(BLOCK):
-                            tau_phys[j, b] = tau_out[j, b]
+                _linearise(arena, lane, nj, hat)
+                accelerations(links, prescribed, arena)
+                if prescribed_mode:
+                    _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
                 if stages[stage, S_RECORD] != 0.0:
-                    if k % record_every == 0 or k == n_steps:
-                        _record(
-                            blk * BLOCK,
-                            n_particles,
-                            rec,
-                            links,
-                            base[START],
-                            vb[START],
-                            theta[START],
-                            thetad[START],
-                            tau_phys,
-                            act_used,
-                            lengths,
-                            vel,
-                            force,
-                            erate,
-                            heading,
-                            points,
-                            out_base,
-                            out_base_vel,
-                            out_theta,
-                            out_thetad,
-                            out_points,
-                            out_act,
-                            out_len,
-                            out_vel,
-                            out_force,
-                            out_torque,
-                            out_energy_rate,
-                        )
+                    if recording:
+                        _record(p_first, n_particles, rec, links, arena, lane, outputs)
                         rec += 1
                     if k == n_steps:
                         break
-                # Velocities first, then positions with the new velocities.
-                for b in range(BLOCK):
-                    for r_ in range(3):
-                        vb[dst, r_, b] = vb[hat, r_, b] + beta[b] * base_acc[r_, b]
-                    sm, cm = sin_cos_any(base[hat, 2, b] + turn_fraction * beta[b] * vb[dst, 0, b])
-                    base[dst, 0, b] = base[hat, 0, b] + beta[b] * (
-                        cm * vb[dst, 1, b] - sm * vb[dst, 2, b]
-                    )
-                    base[dst, 1, b] = base[hat, 1, b] + beta[b] * (
-                        sm * vb[dst, 1, b] + cm * vb[dst, 2, b]
-                    )
-                    base[dst, 2, b] = base[hat, 2, b] + beta[b] * vb[dst, 0, b]
-                for j in range(nj):
-                    if prescribed[j]:
-                        for b in range(BLOCK):
-                            theta[dst, j, b], thetad[dst, j, b], _ = _wave(
-                                wave_b, two_pi_f, t_new, j, b
-                            )
-                    else:
-                        for b in range(BLOCK):
-                            thetad[dst, j, b] = thetad[hat, j, b] + beta[b] * thetadd[j, b]
-                            theta[dst, j, b] = theta[hat, j, b] + beta[b] * thetad[dst, j, b]
+                _update(
+                    arena,
+                    lane,
+                    nj,
+                    hat,
+                    dst,
+                    stages[stage, S_HEADING],
+                    prescribed,
+                    two_pi_f,
+                    (k + stages[stage, S_T_NEW]) * dt,
+                )
             if k == n_steps:
                 break
-            final = END if integrator == INTEGRATOR_EXTRAPOLATED else NEW
-            for b in range(BLOCK):
-                if integrator == INTEGRATOR_BDF2:
-                    # A BDF2 step is smooth when it lands near its extrapolated state; after
-                    # one that is not (a muscle crossing the kink of its force-velocity curve,
-                    # a stop engaging), the history would carry the jump on: restart.
-                    was_bdf2 = smooth[b] and k > 0
-                    smooth[b] = True
-                    if was_bdf2:
-                        for j in range(nj):
-                            gap = abs(thetad[NEW, j, b] - thetad[MID, j, b])
-                            if gap > BDF2_TOLERANCE * (1.0 + abs(thetad[NEW, j, b])):
-                                smooth[b] = False
-                    for r_ in range(3):
-                        base[PREV, r_, b] = base[START, r_, b]
-                        vb[PREV, r_, b] = vb[START, r_, b]
-                    for j in range(nj):
-                        theta[PREV, j, b] = theta[START, j, b]
-                        thetad[PREV, j, b] = thetad[START, j, b]
-                combine = integrator == INTEGRATOR_EXTRAPOLATED
-                if combine:
-                    # Where the two solutions disagree by far more than a smooth step allows
-                    # (a muscle crossing the kink of its force-velocity curve, a stop
-                    # engaging), extrapolating would amplify the disagreement: keep the two
-                    # half steps.
-                    for j in range(nj):
-                        gap = abs(thetad[END, j, b] - thetad[NEW, j, b])
-                        if gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thetad[END, j, b])):
-                            combine = False
-                if combine:
-                    for r_ in range(3):
-                        base[START, r_, b] = 2.0 * base[END, r_, b] - base[NEW, r_, b]
-                        vb[START, r_, b] = 2.0 * vb[END, r_, b] - vb[NEW, r_, b]
-                    for j in range(nj):
-                        theta[START, j, b] = 2.0 * theta[END, j, b] - theta[NEW, j, b]
-                        thetad[START, j, b] = 2.0 * thetad[END, j, b] - thetad[NEW, j, b]
-                else:
-                    for r_ in range(3):
-                        base[START, r_, b] = base[final, r_, b]
-                        vb[START, r_, b] = vb[final, r_, b]
-                    for j in range(nj):
-                        theta[START, j, b] = theta[final, j, b]
-                        thetad[START, j, b] = thetad[final, j, b]
-                for j in range(na):
-                    for s in range(2):
-                        act[START, j, s, b] = act[final, j, s, b]
-                if ok[b]:
-                    finite = math.isfinite(base[START, 0, b]) and math.isfinite(base[START, 1, b])
-                    for j in range(nj):
-                        if not (
-                            math.isfinite(theta[START, j, b]) and abs(theta[START, j, b]) < math.pi
-                        ):
-                            finite = False
-                    if not finite:
-                        ok[b] = False
-                        failed_at[b] = rec
-                        # Restart the lane from rest so its numbers stay harmless; its
-                        # records from here on are overwritten with NaN below.
-                        for slot in (START, PREV):
-                            for r_ in range(3):
-                                base[slot, r_, b] = 0.0
-                                vb[slot, r_, b] = 0.0
-                            for j in range(nj):
-                                theta[slot, j, b] = 0.0
-                                thetad[slot, j, b] = 0.0
+            _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec)
         for b in range(BLOCK):
-            p = blk * BLOCK + b
+            p = p_first + b
             if p >= n_particles:
                 continue
             out_ok[p] = ok[b]
             for j in range(na):
                 for s in range(2):
-                    out_energy[p, j, s] = energy[j, s, b]
+                    out_energy[p, j, s] = arena[at(j + 1, ENERGY + s) + b]
             for kk in range(failed_at[b], n_rec):
                 out_base[p, kk, :] = np.nan
                 out_base_vel[p, kk, :] = np.nan

@@ -13,9 +13,8 @@ stiffness k of muscles and springs: their stiffness would otherwise force steps 
 a millisecond. Joints flagged as prescribed follow a given acceleration (hybrid dynamics)
 and report the torque that motion takes.
 
-Every array carries a last axis of `BLOCK` particles ("lanes") that share the robot but
-not the state: the innermost loops run over lanes, so the compiler can turn them into SIMD
-instructions, and the lanes' independent chains of arithmetic overlap in the pipeline.
+The state and work of a block of `BLOCK` particles lie in one arena (`salamuscle.engine.lanes`),
+whose innermost loops run over lanes.
 
 Link data columns (`LINK_*`): length, distance of the centre of mass behind the front end,
 mass along and across the link (water's added mass included), rotational inertia about the
@@ -27,83 +26,96 @@ import math
 import numpy as np
 from numba import njit
 
+from salamuscle.engine.lanes import (
+    ARMATURE,
+    BASE_ACC,
+    BLOCK,
+    LANES,
+    QDD_PRESCRIBED,
+    TAU,
+    TAU_OUT,
+    TH_EVAL,
+    THD_EVAL,
+    THETADD,
+    VB_EVAL,
+    W_A,
+    W_C,
+    W_COS,
+    W_D,
+    W_IA,
+    W_PA,
+    W_SIN,
+    W_SMALL_U,
+    W_U,
+    W_V,
+    at,
+    new_arena,
+)
 from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos
 
 LINK_LENGTH, LINK_COM, LINK_MASS_X, LINK_MASS_Y, LINK_INERTIA, LINK_DRAG_N, LINK_DRAG_T = range(7)
 LINK_COLUMNS = 7
-# Lanes per block. LLVM vectorises a loop with fewer than 16 iterations only if it needs no
-# run-time check that its arrays do not overlap, which numba's arrays always need.
-BLOCK = 16
-
-# Rows of the per-link work array (n_links, WORK_ROWS, BLOCK), Featherstone's names:
-# spatial velocity v, velocity-product acceleration c, articulated bias force pA, U = IA S
-# and the acceleration a (3 rows each), u = tau - S^T pA, D = S^T U (+ armature), cos and sin
-# of the link's rotation relative to its parent, and the symmetric articulated inertia IA
-# (6 rows: 00, 01, 02, 11, 12, 22).
-W_V, W_C, W_PA, W_U, W_A = 0, 3, 6, 9, 12
-W_SMALL_U, W_D, W_COS, W_SIN = 15, 16, 17, 18
-W_IA = 19
-WORK_ROWS = 25
+# Three-point Gauss-Legendre rule on [0, 1] for the normal drag along a link: exact for the
+# quadratic profile vn(s) |vn(s)| where vn keeps its sign. Written out, not looped, so that
+# the loop over lanes around it is the innermost loop.
+GAUSS_S0, GAUSS_S1, GAUSS_S2 = 0.5 - 0.5 * math.sqrt(0.6), 0.5, 0.5 + 0.5 * math.sqrt(0.6)
+GAUSS_W0, GAUSS_W1, GAUSS_W2 = 5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def joint_rotations(theta, work):
-    """cos and sin of each child link's rotation relative to its parent (-theta), per lane."""
-    for i in range(1, theta.shape[0] + 1):
-        for b in range(BLOCK):
-            s, c = sin_cos(theta[i - 1, b])
-            work[i, W_COS, b] = c
-            work[i, W_SIN, b] = -s
+def joint_rotations(arena, n_joints):
+    """cos and sin of each child link's rotation relative to its parent (-theta), from the
+    evaluated angles (row `TH_EVAL`), per lane."""
+    for i in range(1, n_joints + 1):
+        for b in range(LANES):
+            s, c = sin_cos(arena[at(i, TH_EVAL) + b])
+            arena[at(i, W_COS) + b] = c
+            arena[at(i, W_SIN) + b] = -s
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _normal_drag_point(vy, w, length, lam_n, s_frac, weight):
+    """Normal drag force (N) at one quadrature point and its moment about the front end."""
+    s = s_frac * length
+    vn = vy - w * s
+    force = -lam_n * weight * vn * abs(vn)
+    return force, -s * force
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def accelerations(
-    links,
-    quad_s,
-    quad_w,
-    vb,
-    thetad,
-    tau,
-    armature,
-    prescribed,
-    qdd_prescribed,
-    work,
-    base_acc,
-    thetadd,
-    tau_out,
-):
+def accelerations(links, prescribed, arena):
     """Generalised accelerations of a block of chains (one linearly implicit step's system).
 
-    Per lane: ``vb`` (3, B) the head's velocity in its frame; ``thetad``, ``tau`` (the
-    generalised joint force, N*m, > 0 increases theta, already corrected by -h k thetad) and
-    ``armature`` (h d + h^2 k) are (n_joints, B). ``work`` must hold `joint_rotations` of the
-    current angles. ``base_acc`` (3, B) receives the head's (omega_dot, vdot_x, vdot_y) in
-    its frame, ``thetadd`` the joint accelerations and ``tau_out`` the torque each joint
-    transmits: for a ``prescribed`` joint (same for all lanes) the torque its motion needs.
+    Per lane, from the arena: the head's velocity in its frame (`VB_EVAL`), the joint rates
+    (`THD_EVAL`), the generalised joint force (`TAU`, N*m, > 0 increases theta, already
+    corrected by -h k thetad), the armature h d + h^2 k (`ARMATURE`) and `joint_rotations`
+    of the angles. Writes the head's (omega_dot, vdot_x, vdot_y) in its frame (`BASE_ACC`),
+    the joint accelerations (`THETADD`) and the torque each joint transmits (`TAU_OUT`): for
+    a ``prescribed`` joint (same for all lanes), whose acceleration is `QDD_PRESCRIBED`, the
+    torque its motion needs.
     """
     n = links.shape[0]
-    for b in range(BLOCK):
-        work[0, W_V, b] = vb[0, b]
-        work[0, W_V + 1, b] = vb[1, b]
-        work[0, W_V + 2, b] = vb[2, b]
+    for r_ in range(3):
+        for b in range(LANES):
+            arena[at(0, W_V + r_) + b] = arena[at(0, VB_EVAL + r_) + b]
     # Velocities, outward; c = v x (S qd) with S = (-1, 0, 0).
     for i in range(1, n):
         length = links[i - 1, LINK_LENGTH]
-        for b in range(BLOCK):
-            ca = work[i, W_COS, b]
-            sa = work[i, W_SIN, b]
-            w = work[i - 1, W_V, b]
-            tx = work[i - 1, W_V + 1, b]
-            ty = work[i - 1, W_V + 2, b] - w * length
-            qd = thetad[i - 1, b]
+        for b in range(LANES):
+            ca = arena[at(i, W_COS) + b]
+            sa = arena[at(i, W_SIN) + b]
+            w = arena[at(i - 1, W_V) + b]
+            tx = arena[at(i - 1, W_V + 1) + b]
+            ty = arena[at(i - 1, W_V + 2) + b] - w * length
+            qd = arena[at(i, THD_EVAL) + b]
             vx = ca * tx + sa * ty
             vy = -sa * tx + ca * ty
-            work[i, W_V, b] = w - qd
-            work[i, W_V + 1, b] = vx
-            work[i, W_V + 2, b] = vy
-            work[i, W_C, b] = 0.0
-            work[i, W_C + 1, b] = -qd * vy
-            work[i, W_C + 2, b] = qd * vx
+            arena[at(i, W_V) + b] = w - qd
+            arena[at(i, W_V + 1) + b] = vx
+            arena[at(i, W_V + 2) + b] = vy
+            arena[at(i, W_C) + b] = 0.0
+            arena[at(i, W_C + 1) + b] = -qd * vy
+            arena[at(i, W_C + 2) + b] = qd * vx
     # Rigid-body inertias about the front end and bias forces p = v x* (I v) - f_water; the
     # normal drag is integrated along the link by Gauss-Legendre quadrature.
     for i in range(n):
@@ -115,72 +127,66 @@ def accelerations(
         length = links[i, LINK_LENGTH]
         lam_n = links[i, LINK_DRAG_N]
         lam_t = links[i, LINK_DRAG_T]
-        for b in range(BLOCK):
-            work[i, W_IA, b] = i00
-            work[i, W_IA + 1, b] = 0.0
-            work[i, W_IA + 2, b] = i02
-            work[i, W_IA + 3, b] = mx
-            work[i, W_IA + 4, b] = 0.0
-            work[i, W_IA + 5, b] = my
-            w = work[i, W_V, b]
-            vx = work[i, W_V + 1, b]
-            vy = work[i, W_V + 2, b]
+        for b in range(LANES):
+            arena[at(i, W_IA) + b] = i00
+            arena[at(i, W_IA + 1) + b] = 0.0
+            arena[at(i, W_IA + 2) + b] = i02
+            arena[at(i, W_IA + 3) + b] = mx
+            arena[at(i, W_IA + 4) + b] = 0.0
+            arena[at(i, W_IA + 5) + b] = my
+            w = arena[at(i, W_V) + b]
+            vx = arena[at(i, W_V + 1) + b]
+            vy = arena[at(i, W_V + 2) + b]
             h1 = mx * vx
             h2 = i02 * w + my * vy
-            torque = 0.0
-            normal = 0.0
-            for q in range(quad_s.size):
-                s = quad_s[q] * length
-                vn = vy - w * s
-                fq = -lam_n * quad_w[q] * vn * abs(vn)
-                normal += fq
-                torque -= s * fq
-            work[i, W_PA, b] = -vy * h1 + vx * h2 - torque
-            work[i, W_PA + 1, b] = -w * h2 + lam_t * vx * abs(vx)
-            work[i, W_PA + 2, b] = w * h1 - normal
+            f0, m0 = _normal_drag_point(vy, w, length, lam_n, GAUSS_S0, GAUSS_W0)
+            f1, m1 = _normal_drag_point(vy, w, length, lam_n, GAUSS_S1, GAUSS_W1)
+            f2, m2 = _normal_drag_point(vy, w, length, lam_n, GAUSS_S2, GAUSS_W2)
+            normal = f0 + f1 + f2
+            torque = m0 + m1 + m2
+            arena[at(i, W_PA) + b] = -vy * h1 + vx * h2 - torque
+            arena[at(i, W_PA + 1) + b] = -w * h2 + lam_t * vx * abs(vx)
+            arena[at(i, W_PA + 2) + b] = w * h1 - normal
     # Articulated inertias and bias forces, inward.
     for i in range(n - 1, 0, -1):
         j = i - 1
         length = links[i - 1, LINK_LENGTH]
         fixed = prescribed[j]
-        for b in range(BLOCK):
-            a00 = work[i, W_IA, b]
-            a01 = work[i, W_IA + 1, b]
-            a02 = work[i, W_IA + 2, b]
-            a11 = work[i, W_IA + 3, b]
-            a12 = work[i, W_IA + 4, b]
-            a22 = work[i, W_IA + 5, b]
-            c1 = work[i, W_C + 1, b]
-            c2 = work[i, W_C + 2, b]
-            if fixed:
-                # A prescribed joint passes the whole inertia on, with its known acceleration.
-                s_acc = -qdd_prescribed[j, b]
-                r00, r01, r02, r11, r12, r22 = a00, a01, a02, a11, a12, a22
-                p0 = work[i, W_PA, b] + a00 * s_acc + a01 * c1 + a02 * c2
-                p1 = work[i, W_PA + 1, b] + a01 * s_acc + a11 * c1 + a12 * c2
-                p2 = work[i, W_PA + 2, b] + a02 * s_acc + a12 * c1 + a22 * c2
-            else:
-                d = a00 + armature[j, b]
-                inv_d = 1.0 / d
-                u = tau[j, b] + work[i, W_PA, b]  # tau - S^T pA
-                work[i, W_D, b] = d
-                work[i, W_SMALL_U, b] = u
-                u0, u1, u2 = -a00, -a01, -a02  # U = IA S
-                work[i, W_U, b] = u0
-                work[i, W_U + 1, b] = u1
-                work[i, W_U + 2, b] = u2
-                r00 = a00 - u0 * u0 * inv_d
-                r01 = a01 - u0 * u1 * inv_d
-                r02 = a02 - u0 * u2 * inv_d
-                r11 = a11 - u1 * u1 * inv_d
-                r12 = a12 - u1 * u2 * inv_d
-                r22 = a22 - u2 * u2 * inv_d
-                p0 = work[i, W_PA, b] + u0 * u * inv_d + r01 * c1 + r02 * c2
-                p1 = work[i, W_PA + 1, b] + u1 * u * inv_d + r11 * c1 + r12 * c2
-                p2 = work[i, W_PA + 2, b] + u2 * u * inv_d + r12 * c1 + r22 * c2
+        for b in range(LANES):
+            a00 = arena[at(i, W_IA) + b]
+            a01 = arena[at(i, W_IA + 1) + b]
+            a02 = arena[at(i, W_IA + 2) + b]
+            a11 = arena[at(i, W_IA + 3) + b]
+            a12 = arena[at(i, W_IA + 4) + b]
+            a22 = arena[at(i, W_IA + 5) + b]
+            c1 = arena[at(i, W_C + 1) + b]
+            c2 = arena[at(i, W_C + 2) + b]
+            pa0 = arena[at(i, W_PA) + b]
+            # A free joint: D = S^T IA S + armature, U = IA S, u = tau - S^T pA. A
+            # prescribed one passes the whole inertia on, with its known acceleration: the
+            # same formulas with 1/D = 0 and the acceleration's bias term instead.
+            d = a00 + arena[at(i, ARMATURE) + b]
+            inv_d = 0.0 if fixed else 1.0 / d
+            u = arena[at(i, TAU) + b] + pa0
+            arena[at(i, W_D) + b] = d
+            arena[at(i, W_SMALL_U) + b] = u
+            u0, u1, u2 = -a00, -a01, -a02
+            arena[at(i, W_U) + b] = u0
+            arena[at(i, W_U + 1) + b] = u1
+            arena[at(i, W_U + 2) + b] = u2
+            s_acc = -arena[at(i, QDD_PRESCRIBED) + b] if fixed else 0.0
+            r00 = a00 - u0 * u0 * inv_d
+            r01 = a01 - u0 * u1 * inv_d
+            r02 = a02 - u0 * u2 * inv_d
+            r11 = a11 - u1 * u1 * inv_d
+            r12 = a12 - u1 * u2 * inv_d
+            r22 = a22 - u2 * u2 * inv_d
+            p0 = pa0 + u0 * u * inv_d + a00 * s_acc + r01 * c1 + r02 * c2
+            p1 = arena[at(i, W_PA + 1) + b] + u1 * u * inv_d + a01 * s_acc + r11 * c1 + r12 * c2
+            p2 = arena[at(i, W_PA + 2) + b] + u2 * u * inv_d + a02 * s_acc + r12 * c1 + r22 * c2
             # Parent += X^T Ia X and X^T pa, X = [[1, 0, 0], [b1, ca, sa], [b2, -sa, ca]].
-            ca = work[i, W_COS, b]
-            sa = work[i, W_SIN, b]
+            ca = arena[at(i, W_COS) + b]
+            sa = arena[at(i, W_SIN) + b]
             b1 = -length * sa
             b2 = -length * ca
             q00 = r00 + r01 * b1 + r02 * b2
@@ -192,83 +198,74 @@ def accelerations(
             q02 = r01 * sa + r02 * ca
             q12 = r11 * sa + r12 * ca
             q22 = r12 * sa + r22 * ca
-            work[j, W_IA, b] += q00 + b1 * q10 + b2 * q20
-            work[j, W_IA + 1, b] += q01 + b1 * q11 + b2 * q21
-            work[j, W_IA + 2, b] += q02 + b1 * q12 + b2 * q22
-            work[j, W_IA + 3, b] += ca * q11 - sa * q21
-            work[j, W_IA + 4, b] += ca * q12 - sa * q22
-            work[j, W_IA + 5, b] += sa * q12 + ca * q22
+            arena[at(j, W_IA) + b] += q00 + b1 * q10 + b2 * q20
+            arena[at(j, W_IA + 1) + b] += q01 + b1 * q11 + b2 * q21
+            arena[at(j, W_IA + 2) + b] += q02 + b1 * q12 + b2 * q22
+            arena[at(j, W_IA + 3) + b] += ca * q11 - sa * q21
+            arena[at(j, W_IA + 4) + b] += ca * q12 - sa * q22
+            arena[at(j, W_IA + 5) + b] += sa * q12 + ca * q22
             fx = ca * p1 - sa * p2
             fy = sa * p1 + ca * p2
-            work[j, W_PA, b] += p0 - length * fy
-            work[j, W_PA + 1, b] += fx
-            work[j, W_PA + 2, b] += fy
+            arena[at(j, W_PA) + b] += p0 - length * fy
+            arena[at(j, W_PA + 1) + b] += fx
+            arena[at(j, W_PA + 2) + b] += fy
     # The free head: IA_0 a_0 = -pA_0, by Cholesky.
-    for b in range(BLOCK):
-        l00 = math.sqrt(work[0, W_IA, b])
-        l10 = work[0, W_IA + 1, b] / l00
-        l20 = work[0, W_IA + 2, b] / l00
-        l11 = math.sqrt(work[0, W_IA + 3, b] - l10 * l10)
-        l21 = (work[0, W_IA + 4, b] - l20 * l10) / l11
-        l22 = math.sqrt(work[0, W_IA + 5, b] - l20 * l20 - l21 * l21)
-        y0 = -work[0, W_PA, b] / l00
-        y1 = (-work[0, W_PA + 1, b] - l10 * y0) / l11
-        y2 = (-work[0, W_PA + 2, b] - l20 * y0 - l21 * y1) / l22
+    for b in range(LANES):
+        l00 = math.sqrt(arena[at(0, W_IA) + b])
+        l10 = arena[at(0, W_IA + 1) + b] / l00
+        l20 = arena[at(0, W_IA + 2) + b] / l00
+        l11 = math.sqrt(arena[at(0, W_IA + 3) + b] - l10 * l10)
+        l21 = (arena[at(0, W_IA + 4) + b] - l20 * l10) / l11
+        l22 = math.sqrt(arena[at(0, W_IA + 5) + b] - l20 * l20 - l21 * l21)
+        y0 = -arena[at(0, W_PA) + b] / l00
+        y1 = (-arena[at(0, W_PA + 1) + b] - l10 * y0) / l11
+        y2 = (-arena[at(0, W_PA + 2) + b] - l20 * y0 - l21 * y1) / l22
         x2 = y2 / l22
         x1 = (y1 - l21 * x2) / l11
         x0 = (y0 - l10 * x1 - l20 * x2) / l00
-        base_acc[0, b] = x0
-        base_acc[1, b] = x1
-        base_acc[2, b] = x2
-        work[0, W_A, b] = x0
-        work[0, W_A + 1, b] = x1
-        work[0, W_A + 2, b] = x2
+        arena[at(0, BASE_ACC) + b] = x0
+        arena[at(0, BASE_ACC + 1) + b] = x1
+        arena[at(0, BASE_ACC + 2) + b] = x2
+        arena[at(0, W_A) + b] = x0
+        arena[at(0, W_A + 1) + b] = x1
+        arena[at(0, W_A + 2) + b] = x2
     # Accelerations, outward.
     for i in range(1, n):
         j = i - 1
         length = links[i - 1, LINK_LENGTH]
         fixed = prescribed[j]
-        for b in range(BLOCK):
-            ca = work[i, W_COS, b]
-            sa = work[i, W_SIN, b]
-            a0 = work[j, W_A, b]
-            tx = work[j, W_A + 1, b]
-            ty = work[j, W_A + 2, b] - a0 * length
-            a_w = a0
-            a_x = ca * tx + sa * ty + work[i, W_C + 1, b]
-            a_y = -sa * tx + ca * ty + work[i, W_C + 2, b]
-            if fixed:
-                qdd = qdd_prescribed[j, b]
-                a_w -= qdd
-                # Torque across the joint: S^T (IA a + pA) of the subtree behind it.
-                tau_out[j, b] = -(
-                    work[i, W_PA, b]
-                    + work[i, W_IA, b] * a_w
-                    + work[i, W_IA + 1, b] * a_x
-                    + work[i, W_IA + 2, b] * a_y
-                )
-            else:
-                ua = work[i, W_U, b] * a_w + work[i, W_U + 1, b] * a_x + work[i, W_U + 2, b] * a_y
-                qdd = (work[i, W_SMALL_U, b] - ua) / work[i, W_D, b]
-                a_w -= qdd
-                tau_out[j, b] = tau[j, b]
-            thetadd[j, b] = qdd
-            work[i, W_A, b] = a_w
-            work[i, W_A + 1, b] = a_x
-            work[i, W_A + 2, b] = a_y
-
-
-def _lanes(x: np.ndarray) -> np.ndarray:
-    return np.ascontiguousarray(np.repeat(np.asarray(x, dtype=float)[..., None], BLOCK, axis=-1))
+        for b in range(LANES):
+            ca = arena[at(i, W_COS) + b]
+            sa = arena[at(i, W_SIN) + b]
+            a0 = arena[at(j, W_A) + b]
+            tx = arena[at(j, W_A + 1) + b]
+            ty = arena[at(j, W_A + 2) + b] - a0 * length
+            a_x = ca * tx + sa * ty + arena[at(i, W_C + 1) + b]
+            a_y = -sa * tx + ca * ty + arena[at(i, W_C + 2) + b]
+            ua = (
+                arena[at(i, W_U) + b] * a0
+                + arena[at(i, W_U + 1) + b] * a_x
+                + arena[at(i, W_U + 2) + b] * a_y
+            )
+            qdd_free = (arena[at(i, W_SMALL_U) + b] - ua) / arena[at(i, W_D) + b]
+            qdd = arena[at(i, QDD_PRESCRIBED) + b] if fixed else qdd_free
+            a_w = a0 - qdd
+            # Torque across a prescribed joint: S^T (IA a + pA) of the subtree behind it.
+            needed = -(
+                arena[at(i, W_PA) + b]
+                + arena[at(i, W_IA) + b] * a_w
+                + arena[at(i, W_IA + 1) + b] * a_x
+                + arena[at(i, W_IA + 2) + b] * a_y
+            )
+            arena[at(i, TAU_OUT) + b] = needed if fixed else arena[at(i, TAU) + b]
+            arena[at(i, THETADD) + b] = qdd
+            arena[at(i, W_A) + b] = a_w
+            arena[at(i, W_A + 1) + b] = a_x
+            arena[at(i, W_A + 2) + b] = a_y
 
 
 def generalized_accelerations(
-    links: np.ndarray,
-    quad_s: np.ndarray,
-    quad_w: np.ndarray,
-    q: np.ndarray,
-    qd: np.ndarray,
-    tau: np.ndarray,
+    links: np.ndarray, q: np.ndarray, qd: np.ndarray, tau: np.ndarray
 ) -> np.ndarray:
     """(x'', y'', phi0'', theta_j'') in world coordinates for one state (q, qd) and joint
     torques ``tau`` (N*m), with no implicit terms: the plain equations of motion."""
@@ -277,30 +274,19 @@ def generalized_accelerations(
     phi = q[2]
     c, s = math.cos(phi), math.sin(phi)
     vb = np.array([qd[2], c * qd[0] + s * qd[1], -s * qd[0] + c * qd[1]])
-    work = np.zeros((n, WORK_ROWS, BLOCK))
-    base_acc = np.empty((3, BLOCK))
-    thetadd = np.empty((nj, BLOCK))
-    tau_out = np.empty((nj, BLOCK))
-    joint_rotations(_lanes(q[3:]), work)
-    accelerations(
-        links,
-        quad_s,
-        quad_w,
-        _lanes(vb),
-        _lanes(qd[3:]),
-        _lanes(tau),
-        np.zeros((nj, BLOCK)),
-        np.zeros(nj, dtype=np.bool_),
-        np.zeros((nj, BLOCK)),
-        work,
-        base_acc,
-        thetadd,
-        tau_out,
-    )
+    arena = new_arena(n).reshape(n + 1, -1, BLOCK)
+    arena[0, VB_EVAL : VB_EVAL + 3] = vb[:, None]
+    arena[1:n, TH_EVAL] = q[3:, None]
+    arena[1:n, THD_EVAL] = qd[3:, None]
+    arena[1:n, TAU] = tau[:, None]
+    flat = arena.reshape(-1)
+    joint_rotations(flat, nj)
+    accelerations(links, np.zeros(nj, dtype=np.bool_), flat)
+    base_acc = arena[0, BASE_ACC : BASE_ACC + 3, 0]
     # Classical acceleration of the snout tip: R (vdot_b + omega x v_b).
-    ax = base_acc[1, 0] - vb[0] * vb[2]
-    ay = base_acc[2, 0] + vb[0] * vb[1]
-    return np.concatenate([[c * ax - s * ay, s * ax + c * ay, base_acc[0, 0]], thetadd[:, 0]])
+    ax = base_acc[1] - vb[0] * vb[2]
+    ay = base_acc[2] + vb[0] * vb[1]
+    return np.concatenate([[c * ax - s * ay, s * ax + c * ay, base_acc[0]], arena[1:n, THETADD, 0]])
 
 
 @njit(cache=True)

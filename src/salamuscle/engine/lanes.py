@@ -1,0 +1,86 @@
+"""The block arena: the whole state of a block of `BLOCK` particles in one flat array (numba).
+
+The engine simulates `BLOCK` particles ("lanes") at once: they share the robot but not the
+state, and the innermost loops run over lanes so that LLVM turns them into SIMD
+instructions. Record i of the arena (one per link, and one more for the tail tip) holds
+`ROWS` rows of `BLOCK` lanes: element (i, row, b) lies at ``at(i, row) + b``. Joint j and
+its two muscles live in record j + 1 (the link behind the joint), the head in record 0.
+Per-lane values that are not per link (the step's beta, flags) lie in a second, small
+array of rows: element (row, b) at ``lane_at(row) + b``.
+
+Why one flat array whose row length is a constant: LLVM vectorises a loop only when it
+can prove that the loop's stores do not overlap its other accesses. numba's arrays carry
+their strides as run-time values, so each pair of arrays (or of rows of one array) touched
+by a loop needs a run-time overlap check; past a handful LLVM gives up and the loop stays
+scalar, and the checks it hoists out of the loop over links fail even where the rows do
+not overlap. In one array with constant strides, all accesses of one iteration lie at
+distances known at compile time and need no check. Indices are unsigned: numba wraps
+negative indices around, and that select hides the affine index from LLVM. Measured on
+the 16-lane muscle loop: 2.9 us against 11-12 us with separate arrays.
+"""
+
+import numpy as np
+from numba import njit
+
+# Lanes per block. LLVM vectorises a loop with fewer than 16 iterations only if it needs no
+# run-time check that its arrays do not overlap.
+BLOCK = 16
+LANES = np.uint64(BLOCK)
+
+# Featherstone's work rows of link i: spatial velocity v, velocity-product acceleration c,
+# articulated bias force pA, U = IA S and the acceleration a (3 rows each), u = tau - S^T pA,
+# D = S^T U (+ armature), cos and sin of the link's rotation relative to its parent, and the
+# symmetric articulated inertia IA (6 rows: 00, 01, 02, 11, 12, 22).
+W_V, W_C, W_PA, W_U, W_A = 0, 3, 6, 9, 12
+W_SMALL_U, W_D, W_COS, W_SIN = 15, 16, 17, 18
+W_IA = 19
+# Joint j (record j + 1): angle and rate in each state slot (+ slot), the evaluated angle
+# and rate of the current stage, and the stage's torques and implicit terms.
+THETA = 25
+THETAD = 30
+TH_EVAL, THD_EVAL = 35, 36
+TAU, TAU_PHYS, ARMATURE, STIFF, DAMP, THETADD, TAU_OUT, QDD_PRESCRIBED = range(37, 45)
+# Joint j's muscles, left (s = 0) and right (s = 1): activation in each slot (+ 2 slot + s),
+# the stage's activation, and the quantities of a force evaluation (+ s).
+ACT = 45
+ACT_EVAL = 55
+STIM, ACT_USED, LENGTH, LENGTH_PREV, VELOCITY, FORCE, F_ACTIVE = range(57, 71, 2)
+ENERGY_RATE, ENERGY = 71, 73
+# The particle's muscle parameters and prescribed wave (amplitude, phase) of joint j.
+F_MAX, L_OPT, ARM_R, WAVE_AMP, WAVE_PHASE = range(75, 80)
+# World position of point i: the snout tip (i = 0), the joints, the tail tip (i = n_links).
+POINT_X, POINT_Y = 80, 81
+# The head (record 0): snout-tip pose (x, y, heading) in each slot (+ 3 slot + r), its
+# velocity in its own frame (omega, v_x, v_y) likewise, the stage's evaluated velocity and
+# the head's acceleration from the solve.
+BASE = 82
+VB = 97
+VB_EVAL = 112
+BASE_ACC = 115
+ROWS = 118
+ROWS_U = np.uint64(ROWS)
+
+# Rows of the lane array: beta of the current stage and of the lane's next step (s), the
+# weight of the BDF2 history (1, or 0 for a restart), the EMG time lag (s), the head's
+# heading cos and sin while composing points, and 1.0/0.0 flags.
+L_BETA, L_LANE_BETA, L_WEIGHT, L_LAG, L_HEAD_COS, L_HEAD_SIN = range(6)
+L_SMOOTH, L_WAS_SMOOTH, L_COMBINE, L_FINITE = range(6, 10)
+LANE_ROWS = 10
+
+
+@njit(inline="always")
+def at(record, row):
+    """Offset of lane 0 of ``row`` in ``record`` of the arena."""
+    return (np.uint64(record) * ROWS_U + np.uint64(row)) * LANES
+
+
+@njit(inline="always")
+def lane_at(row):
+    """Offset of lane 0 of ``row`` in the lane array."""
+    return np.uint64(row) * LANES
+
+
+@njit(cache=True)
+def new_arena(n_links):
+    """A zeroed arena for a chain of ``n_links`` links."""
+    return np.zeros((n_links + 1) * ROWS * BLOCK)
