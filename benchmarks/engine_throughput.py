@@ -17,6 +17,11 @@ sim_seconds_per_wall_second=X mujoco_sim_seconds_per_wall_second=Y ratio=Z
 
     python benchmarks/engine_throughput.py [--sets 200] [--duration 10] [--dt 0.002]
         [--integrator bdf2|extrapolated|euler] [--mujoco-sets 8] [--mujoco-duration 1]
+        [--repeats 3]
+
+Each side is timed ``--repeats`` times and its fastest run counts: this machine's speed
+varies by up to a factor of two within minutes (other jobs on the host), and the fastest
+run is the one least disturbed.
 
 MuJoCo needs about 0.1 ms steps here and about 0.1 ms of CPU per step, so it is timed on
 8 copies for 1 s by default (a rate per copy, which does not depend on the batch size;
@@ -24,6 +29,7 @@ the full 200 x 10 s would take about 15 minutes).
 """
 
 import argparse
+import math
 import time
 
 import numpy as np
@@ -47,22 +53,26 @@ MUJOCO_STEPS = (2e-3, 1e-3, 5e-4, 2e-4, 1e-4, 5e-5)
 CHUNK_STEPS = 1000
 
 
-def salamuscle_rate(n_sets: int, duration: float, dt: float, integrator: str) -> float:
+def salamuscle_rate(
+    n_sets: int, duration: float, dt: float, integrator: str, repeats: int
+) -> float:
     robot = morphology.preset("salamander")
     params = MuscleParameters.uniform(robot.n_joints, n_sets=n_sets)
     simulate(robot, MuscleParameters.uniform(robot.n_joints, n_sets=2), duration=0.1)  # compile
-    start = time.perf_counter()
-    traj = simulate(
-        robot,
-        params,
-        duration=duration,
-        dt=dt,
-        integrator=integrator,
-        record_muscles=False,
-        energy_model=None,
-    )
-    wall = time.perf_counter() - start
-    assert traj.ok.all()
+    wall = math.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        traj = simulate(
+            robot,
+            params,
+            duration=duration,
+            dt=dt,
+            integrator=integrator,
+            record_muscles=False,
+            energy_model=None,
+        )
+        wall = min(wall, time.perf_counter() - start)
+        assert traj.ok.all()
     return n_sets * duration / wall
 
 
@@ -126,7 +136,7 @@ def _stable(mujoco, model, duration: float, ctrl: np.ndarray) -> bool:
     return bool(reached_end and finite)
 
 
-def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
+def mujoco_rate(n_sets: int, duration: float, repeats: int) -> tuple[float, float]:
     import mujoco
     from mujoco import rollout
 
@@ -141,18 +151,22 @@ def mujoco_rate(n_sets: int, duration: float) -> tuple[float, float]:
             continue
         data = [mujoco.MjData(model) for _ in range(2)]
         size = mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS)
-        state = np.zeros((n_sets, size))
-        wall = 0.0
+        best = math.inf
         with rollout.Rollout(nthread=2) as runner:
-            # Chunks keep the per-copy control arrays small; each starts where the last ended.
-            for first in range(0, n_steps, CHUNK_STEPS):
-                chunk = u[first : first + CHUNK_STEPS]
-                ctrl = np.ascontiguousarray(np.broadcast_to(chunk, (n_sets, *chunk.shape)))
-                start = time.perf_counter()
-                states, _ = runner.rollout([model] * n_sets, data, state, ctrl)
-                wall += time.perf_counter() - start
-                state = np.ascontiguousarray(states[:, -1])
-        return n_sets * duration / wall, timestep
+            for _ in range(repeats):
+                state = np.zeros((n_sets, size))
+                wall = 0.0
+                # Chunks keep the per-copy control arrays small; each starts where the last
+                # ended.
+                for first in range(0, n_steps, CHUNK_STEPS):
+                    chunk = u[first : first + CHUNK_STEPS]
+                    ctrl = np.ascontiguousarray(np.broadcast_to(chunk, (n_sets, *chunk.shape)))
+                    start = time.perf_counter()
+                    states, _ = runner.rollout([model] * n_sets, data, state, ctrl)
+                    wall += time.perf_counter() - start
+                    state = np.ascontiguousarray(states[:, -1])
+                best = min(best, wall)
+        return n_sets * duration / best, timestep
     return float("nan"), float("nan")
 
 
@@ -164,13 +178,16 @@ def main() -> None:
     parser.add_argument("--integrator", default=DEFAULT_INTEGRATOR, choices=tuple(INTEGRATORS))
     parser.add_argument("--mujoco-sets", type=int, default=8)
     parser.add_argument("--mujoco-duration", type=float, default=1.0)
+    parser.add_argument(
+        "--repeats", type=int, default=3, help="timed runs of each; the fastest counts"
+    )
     args = parser.parse_args()
-    x = salamuscle_rate(args.sets, args.duration, args.dt, args.integrator)
-    y, mj_step = mujoco_rate(args.mujoco_sets, args.mujoco_duration)
+    x = salamuscle_rate(args.sets, args.duration, args.dt, args.integrator, args.repeats)
+    y, mj_step = mujoco_rate(args.mujoco_sets, args.mujoco_duration, args.repeats)
     print(
         f"salamuscle: {args.integrator}, step {args.dt * 1e3:g} ms, {args.sets} sets x "
         f"{args.duration:g} s; MuJoCo: step {mj_step * 1e3:g} ms, implicitfast, 2 threads, "
-        f"{args.mujoco_sets} copies x {args.mujoco_duration:g} s"
+        f"{args.mujoco_sets} copies x {args.mujoco_duration:g} s; best of {args.repeats}"
     )
     print(
         f"sim_seconds_per_wall_second={x:.0f} mujoco_sim_seconds_per_wall_second={y:.3g} "

@@ -6,7 +6,12 @@ reference tables and reports.
 
 from importlib.metadata import PackageNotFoundError, version
 
-from salamuscle.errors import InputError
+from salamuscle.simd import prefer_full_vector_width
+
+# Before any of the package's compiled functions is decorated: numba fixes its target then.
+prefer_full_vector_width()
+
+from salamuscle.errors import InputError  # noqa: E402
 
 try:
     __version__ = version("salamuscle")

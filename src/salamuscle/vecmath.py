@@ -4,7 +4,7 @@ numba compiles `math.exp` and `math.sin` into calls to libm, and a loop with a c
 stays scalar (the llvmlite wheels on PyPI carry no vector math library). The engine's hot
 loops run over lanes of particles, so they use these instead: short polynomials that LLVM
 turns into AVX instructions. Integer conversions use `math.trunc` (one instruction), not
-`int()` (a call).
+`int()` (a call), and squares are products (numba compiles ``x ** 2`` into a loop).
 """
 
 import math
