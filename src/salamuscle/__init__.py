@@ -6,10 +6,10 @@ reference tables and reports.
 
 from importlib.metadata import PackageNotFoundError, version
 
-from salamuscle.simd import prefer_full_vector_width
+from salamuscle import simd
 
 # Before any of the package's compiled functions is decorated: numba fixes its target then.
-prefer_full_vector_width()
+simd.configure()
 
 from salamuscle.errors import InputError  # noqa: E402
 

@@ -1,23 +1,31 @@
-"""The SIMD width numba compiles the engine for: full AVX-512 vectors where the CPU has them.
+"""How numba and LLVM compile the engine's lane loops: set once, when `salamuscle` is imported.
 
-LLVM's tuning for recent Intel CPUs prefers 256-bit vectors even where 512-bit ones exist
-(older chips lowered their clock for 512-bit work). The engine's lane loops are
-arithmetic-bound, and with 512-bit vectors one block-step of the tailed salamander took
-18-20 us against 21-27 us, measured alternately on this project's machine (Emerald Rapids).
-numba chooses the target features once per process, when it first compiles or decorates a
-function, so this runs when `salamuscle` is imported: it has no effect where numba already
-made its choice (a function decorated before), and it changes nothing where the user set
-``NUMBA_CPU_FEATURES`` or where the CPU has no AVX-512. Vector width does not change the
-engine's results: it uses neither fused multiply-adds nor reassociation
-(`salamuscle.vecmath.FASTMATH`).
+Two settings, each measured alternately with and without on this project's machine (Emerald
+Rapids, one block-step of the tailed salamander, one thread):
+
+- LLVM hoists a loop's run-time overlap checks out of the loop around it. Over the loop
+  across links the hoisted ranges of two rows overlap even where one iteration's rows do
+  not, so the check fails and the scalar copy of the loop runs: the engine's loops whose
+  rows are chosen at run time (the state slots) stayed scalar. Without hoisting: 21 us
+  against 27 us. This is a process-wide LLVM option; it only moves where checks are made.
+- LLVM's tuning for recent Intel CPUs prefers 256-bit vectors even where 512-bit ones exist
+  (older chips lowered their clock for 512-bit work). The lane loops are arithmetic-bound:
+  with 512-bit vectors, 18-20 us against 21-27 us. numba fixes its target features once
+  per process, when it first decorates a function, so this has no effect where numba was
+  used before `salamuscle` was imported, and it changes nothing where the user set
+  ``NUMBA_CPU_FEATURES`` or where the CPU has no AVX-512.
+
+Neither changes the engine's results: it uses neither fused multiply-adds nor reassociation
+(`salamuscle.vecmath.FASTMATH`), so vector and scalar code round alike.
 """
 
 import llvmlite.binding as llvm
 from numba.core import config
 
 
-def prefer_full_vector_width() -> None:
-    """Ask numba for 512-bit vectors on AVX-512 CPUs, unless the user chose the features."""
+def configure() -> None:
+    """Apply both settings (see the module docstring)."""
+    llvm.set_option("", "--hoist-runtime-checks=false")
     if config.CPU_FEATURES is not None:
         return
     features = llvm.get_host_cpu_features()
