@@ -159,7 +159,9 @@ STAGES_BDF2_FIRST = np.array(
 )
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+# The copies are inlined so that where their rows are constants at the call, LLVM sees
+# them and vectorises (a row chosen at run time leaves the copy scalar).
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def _copy_rows(arena, first, stop, src, dst, count):
     """Rows ``src`` .. ``src + count - 1`` into ``dst`` .. of records ``first`` .. ``stop - 1``."""
     for i in range(first, stop):
@@ -168,7 +170,7 @@ def _copy_rows(arena, first, stop, src, dst, count):
                 arena[at(i, dst + r_) + b] = arena[at(i, src + r_) + b]
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def _copy_state(arena, nj, src, dst):
     """The head's pose and velocity and the joint angles and rates of slot ``src`` into
     slot ``dst``."""
@@ -313,7 +315,6 @@ def _extrapolate_rows(arena, lane, first, stop, half, full, dst):
 def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
     """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
     stopped being finite are marked and restarted from rest."""
-    final = END if integrator == INTEGRATOR_EXTRAPOLATED else NEW
     if integrator == INTEGRATOR_BDF2:
         # A BDF2 step is smooth when it lands near its extrapolated state; after one that
         # is not (a muscle crossing the kink of its force-velocity curve, a stop engaging),
@@ -327,8 +328,8 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
                 thd_new = arena[at(i, THETAD + NEW) + b]
                 gap = abs(thd_new - arena[at(i, THETAD + MID) + b])
                 rough = gap > BDF2_TOLERANCE * (1.0 + abs(thd_new))
-                if rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0:
-                    lane[lane_at(L_SMOOTH) + b] = 0.0
+                restart = rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0
+                lane[lane_at(L_SMOOTH) + b] = 0.0 if restart else lane[lane_at(L_SMOOTH) + b]
         _copy_state(arena, nj, START, PREV)
     if integrator == INTEGRATOR_EXTRAPOLATED:
         # Where the two solutions disagree by far more than a smooth step allows (a muscle
@@ -340,8 +341,8 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
             for b in range(LANES):
                 thd_half = arena[at(i, THETAD + END) + b]
                 gap = abs(thd_half - arena[at(i, THETAD + NEW) + b])
-                if gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thd_half)):
-                    lane[lane_at(L_COMBINE) + b] = 0.0
+                apart = gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thd_half))
+                lane[lane_at(L_COMBINE) + b] = 0.0 if apart else lane[lane_at(L_COMBINE) + b]
         for r_ in range(3):
             _extrapolate_rows(
                 arena, lane, 0, 1, BASE + 3 * END + r_, BASE + 3 * NEW + r_, BASE + 3 * START + r_
@@ -351,9 +352,10 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
             )
         _extrapolate_rows(arena, lane, 1, nj + 1, THETA + END, THETA + NEW, THETA + START)
         _extrapolate_rows(arena, lane, 1, nj + 1, THETAD + END, THETAD + NEW, THETAD + START)
+        _copy_rows(arena, 1, na + 1, ACT + 2 * END, ACT + 2 * START, 2)
     else:
-        _copy_state(arena, nj, final, START)
-    _copy_rows(arena, 1, na + 1, ACT + 2 * final, ACT + 2 * START, 2)
+        _copy_state(arena, nj, NEW, START)
+        _copy_rows(arena, 1, na + 1, ACT + 2 * NEW, ACT + 2 * START, 2)
     for b in range(LANES):
         x = arena[at(0, BASE + 3 * START) + b]
         y = arena[at(0, BASE + 3 * START + 1) + b]
@@ -361,8 +363,9 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
     for i in range(1, nj + 1):
         for b in range(LANES):
             th = arena[at(i, THETA + START) + b]
-            if not (math.isfinite(th) and abs(th) < math.pi):
-                lane[lane_at(L_FINITE) + b] = 0.0
+            # abs(NaN) < pi is False: no isfinite call needed.
+            inside = abs(th) < math.pi
+            lane[lane_at(L_FINITE) + b] = lane[lane_at(L_FINITE) + b] if inside else 0.0
     for b in range(BLOCK):
         if ok[b] and lane[lane_at(L_FINITE) + b] == 0.0:
             ok[b] = False
