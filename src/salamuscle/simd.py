@@ -22,10 +22,16 @@ Neither changes the engine's results: it uses neither fused multiply-adds nor re
 import llvmlite.binding as llvm
 from numba.core import config
 
+# The hoisting of run-time checks, and its option, came with LLVM 17 (2023). Older LLVMs do
+# not hoist, and an option they do not know could stop the process in the llvmlite of the
+# time (its parser exited on errors), so it is set only from 17 on.
+HOISTING_LLVM = (17,)
+
 
 def configure() -> None:
     """Apply both settings (see the module docstring)."""
-    llvm.set_option("", "--hoist-runtime-checks=false")
+    if llvm.llvm_version_info >= HOISTING_LLVM:
+        llvm.set_option("", "--hoist-runtime-checks=false")
     if config.CPU_FEATURES is not None:
         return
     features = llvm.get_host_cpu_features()
