@@ -103,7 +103,7 @@ def fit(
     dt: Annotated[float, typer.Option(help="Search step (s).")] = 4e-3,
     integrator: Annotated[
         str, typer.Option(help="Search integrator: euler, bdf2 or extrapolated.")
-    ] = ("euler"),
+    ] = "euler",
     fitness: Annotated[
         str, typer.Option(help="inverse-error (the thesis') or distance-per-error-energy.")
     ] = "inverse-error",

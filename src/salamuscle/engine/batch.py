@@ -118,7 +118,6 @@ BDF2_TOLERANCE = 0.5
 # steps in MID then END. BDF2: MID holds the extrapolated state y*, END the history
 # combination (q_hat, v_hat).
 START, NEW, MID, END, PREV = range(5)
-N_SLOTS = 5
 # Columns of a stage: the slot forces are evaluated at, the slot the update starts from
 # (q_hat, v_hat), the slot written, the activation's source slot; then, as fractions of dt,
 # beta, the times of evaluation, of the stimulation that drives the activation and of the
@@ -499,7 +498,6 @@ def _forces(
     na,
     arena,
     lane,
-    prescribed,
     w,
     v_rel,
     two_pi_f,
@@ -510,9 +508,8 @@ def _forces(
     clamp,
     energy_h,
 ):
-    """`joint_rotations` and `joint_torques` at the evaluation rows; in the prescribed mode
-    the torque the last solve found (`TAU_OUT`) stands for the actuated joints' torque;
-    muscle energy rates where an energy model is chosen (``energy_model`` >= 0)."""
+    """`joint_rotations` and `joint_torques` at the evaluation rows, and the muscles' energy
+    rates where an energy model is chosen (``energy_model`` >= 0)."""
     nj = joints.shape[0]
     joint_rotations(arena, nj)
     joint_torques(mode, joints, gains, na, arena, lane, w, v_rel, two_pi_f, t, use_fd)
@@ -633,7 +630,6 @@ def rollout(
                         na,
                         arena,
                         lane,
-                        prescribed,
                         w,
                         v_rel,
                         two_pi_f,
@@ -699,7 +695,6 @@ def rollout(
                     na,
                     arena,
                     lane,
-                    prescribed,
                     w,
                     v_rel,
                     two_pi_f,
