@@ -3,6 +3,7 @@ model for the distortion table and a ray-traced point-source geometry for the pr
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,6 +18,7 @@ from salamuscle.tracking.calibration import (
     read_calibration,
     read_distortion_table,
 )
+from salamuscle.tracking.tracks import TrackingWarning
 
 # ---------------------------------------------------------------------------------------------
 # Truth 1: a radial lens model, distorted = c + (p - c) (1 + k1 |p - c|^2).
@@ -490,6 +492,39 @@ def test_read_calibration_refusals(tmp_path, old, new, message):
 def test_read_calibration_view_must_be_a_table(tmp_path):
     text = "side = 3\n" + GOOD.split("[side]")[0]
     with pytest.raises(InputError, match=r"side must be a table \(\[side\]\)"):
+        read_calibration(write_calibration(tmp_path, text))
+
+
+def test_a_distortion_table_smaller_than_the_image_is_reported(tmp_path):
+    covered = GOOD.replace(
+        'distortion = "lens/top.csv"', 'distortion = "lens/top.csv"\nimage_size_px = [1024, 1024]'
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the 0-1024 px table covers a 1024 px image
+        calibration = read_calibration(write_calibration(tmp_path, covered))
+    assert calibration.top.image_size_px == (1024.0, 1024.0)
+    assert calibration.top.distortion.covers(1024, 1024)
+    assert not calibration.top.distortion.covers(1100, 1024)
+    wider = covered.replace("[1024, 1024]", "[1100, 1024]")
+    with pytest.warns(
+        TrackingWarning,
+        match=r"the top view's distortion table .*top\.csv \(x 0 to 1024 px, "
+        r"y 0 to 1024 px\) does not cover the 1100 x 1024 px image",
+    ):
+        read_calibration(write_calibration(tmp_path, wider))
+
+
+@pytest.mark.parametrize(
+    ("size", "message"),
+    [
+        ("[1024]", r"image_size_px needs 2 values \(width, height\)"),
+        ("[0, 1024]", "image_size_px must be 2 positive numbers"),
+        ("1024", "image_size_px must be a list of 2 numbers"),
+    ],
+)
+def test_image_size_refusals(tmp_path, size, message):
+    text = GOOD.replace('distortion = "lens/top.csv"', f"image_size_px = {size}")
+    with pytest.raises(InputError, match=message):
         read_calibration(write_calibration(tmp_path, text))
 
 

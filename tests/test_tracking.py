@@ -1,11 +1,13 @@
 """The tracking pipeline: segmentation, gaps, the trial sheet, and recovery of known
 kinematics from synthetic X-ray tracks seen through a known camera."""
 
+import csv
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from clirun import cli
 
 from salamuscle.errors import InputError
 from salamuscle.target import target_from_csv
@@ -57,18 +59,36 @@ def test_segmentation_refuses_a_short_spine_and_no_hip_crossing():
         segmentation.segment_frame(snout, spine, far, far + np.array([0.0, 1.0]))
 
 
-def test_gaps_are_filled_or_refused():
+def test_gaps_are_filled_or_refused_and_never_extrapolated():
     # A point on a parabola: the cubic through the tracked frames fills it exactly.
     frames = np.arange(12.0)
     values = np.stack([frames, 0.1 * frames**2], axis=1)[:, None, :].repeat(2, axis=1)
     values[3:5, 1] = np.nan
-    values[-2:, 1] = np.nan  # at the end: extrapolated
-    filled, count = signals.fill_gaps(values, ["a", "b"], max_gap=2)
+    video = 100 + 4 * np.arange(12)  # every 4th video frame from 100
+    filled, count = signals.fill_gaps(values, ["a", "b"], max_gap=2, frames=video)
     np.testing.assert_allclose(filled[:, 1, 1], 0.1 * frames**2, atol=1e-9)
-    assert count == 4
+    assert count == 2
     values[3:7, 1] = np.nan
-    with pytest.raises(InputError, match="'b' is missing for 4 frames in a row"):
-        signals.fill_gaps(values, ["a", "b"], max_gap=3)
+    # Messages name video frames, not positions in the trial.
+    with pytest.raises(
+        InputError, match="'b' is missing for 4 tracked frames in a row, frames 112 to 124"
+    ):
+        signals.fill_gaps(values, ["a", "b"], max_gap=3, frames=video)
+    edge = np.stack([frames, frames], axis=1)[:, None, :].repeat(2, axis=1)
+    edge[:2, 0] = np.nan
+    with pytest.raises(InputError, match="'a' is untracked in frames 100 to 104, at the edge"):
+        signals.fill_gaps(edge, ["a", "b"], max_gap=3, frames=video)
+
+
+def test_edge_trim_keeps_the_first_to_the_last_complete_frame():
+    tracked = np.ones((10, 3), dtype=bool)
+    tracked[:2, 1] = False
+    tracked[2, 2] = False  # the next frame lacks another point: it is cut too
+    tracked[-3:, 0] = False
+    tracked[5, 1] = False  # inside: a gap to fill, not an edge
+    assert signals.edge_trim(tracked) == (3, 7)
+    assert signals.edge_trim(np.ones((4, 2), dtype=bool)) == (0, 4)
+    assert signals.edge_trim(np.zeros((4, 2), dtype=bool)) == (0, 0)
 
 
 def test_trial_sheet_rejects_with_reasons(tmp_path):
@@ -128,32 +148,38 @@ def test_the_pipeline_recovers_known_kinematics(dataset, tmp_path):
         assert (tmp_path / "out" / name).stat().st_size > 1000
 
 
-def test_sine_fit_amplitudes_and_lags_survive_more_noise(tmp_path):
+def test_the_default_smoothing_holds_amplitudes_to_5_percent_at_0_2_px(tmp_path):
+    # With csaps' automatic p the (max-min)/2 amplitudes of these tracks come out 6-11 %
+    # too large (docs/tracking.md); the periodic fit with harmonics chosen by GCV does not.
     data = synthetic.write_trials(tmp_path / "noisy", noise_px=0.2, missing=0.03, seed=2)
     result = run_kinematics(data["sheet"], data["calibration"], data["point_map"], tmp_path / "o")
-    fitted = np.median([t.fit.amplitude for t in result.trials], axis=0)
-    np.testing.assert_allclose(fitted, TRUTH.amplitude_rad, rtol=0.05)
-    np.testing.assert_allclose(result.summary.lag_median, TRUTH.phase_lag_rad, atol=0.05)
+    s = result.summary
+    assert result.trials[0].smoothing == signals.DEFAULT_SMOOTHING == "harmonics"
+    np.testing.assert_allclose(s.amplitude_median, TRUTH.amplitude_rad, rtol=0.05)
+    np.testing.assert_allclose(s.sinefit_amplitude_median, TRUTH.amplitude_rad, rtol=0.05)
+    np.testing.assert_allclose(s.lag_median, TRUTH.phase_lag_rad, atol=0.05)
+    # The sine-fit amplitudes are written out: a target of their own and a column per joint.
+    fitted = target_from_csv(tmp_path / "o" / "target_sinefit.csv")
+    np.testing.assert_allclose(fitted.amplitude_rad, s.sinefit_amplitude_median, rtol=1e-5)
+    with open(tmp_path / "o" / "trials.csv", newline="") as f:
+        rows = [r for r in csv.DictReader(f) if r["status"] == "analysed"]
+    column = np.median([float(r["sinefit_amplitude_1_rad"]) for r in rows])
+    assert column == pytest.approx(s.sinefit_amplitude_median[0], rel=1e-5)
+    assert {r["smoothing"] for r in rows} == {"harmonics"}
 
 
 def _cli(dataset, out, *extra):
-    return subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "salamuscle",
-            "kinematics",
-            str(dataset["sheet"]),
-            "--calibration",
-            str(dataset["calibration"]),
-            "--point-map",
-            str(dataset["point_map"]),
-            "--out",
-            str(out),
-            *extra,
-        ],
-        capture_output=True,
-        text=True,
+    """`salamuscle kinematics` in-process (tests/clirun.py)."""
+    return cli(
+        "kinematics",
+        dataset["sheet"],
+        "--calibration",
+        dataset["calibration"],
+        "--point-map",
+        dataset["point_map"],
+        "--out",
+        out,
+        *extra,
     )
 
 
@@ -161,6 +187,7 @@ def test_kinematics_command_writes_a_target_the_fit_reads(dataset, tmp_path):
     result = _cli(dataset, tmp_path / "k")
     assert result.returncode == 0, result.stderr
     assert "trial 3/3" in result.stdout and "left out: not tracked" in result.stdout
+    # The fit, as a user runs it, in a real subprocess.
     fit = subprocess.run(
         [
             sys.executable,
@@ -207,7 +234,7 @@ def _broken(dataset, tmp_path, what):
         path = folder / "trials.csv"
         lines = path.read_text().splitlines()
         cells = lines[1].split(",")
-        cells[5] = str(int(cells[3]) + 30)  # 30 frames at 250 fps: a third of a cycle
+        cells[5] = str(int(cells[3]) + 60)  # 60 frames at 250 fps: 0.7 of a 3 Hz cycle
         lines[1] = ",".join(cells)
         path.write_text("\n".join(lines) + "\n")
     elif what == "scale":
@@ -223,7 +250,7 @@ def _broken(dataset, tmp_path, what):
     [
         ("header", "trial1.csv"),
         ("point", "pt999"),
-        ("gap", "missing for 10 frames in a row"),
+        ("gap", "missing for 10 tracked frames in a row"),
         ("short", "less than one cycle"),
         ("scale", "[top]: near_scale_px_per_cm must be > 0 px/cm, got -29."),
     ],

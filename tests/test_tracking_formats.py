@@ -14,6 +14,7 @@ from salamuscle.tracking.formats import (
     read_long_csv,
     read_point_map,
     read_tracks,
+    read_view,
     read_xmalab,
 )
 from salamuscle.tracking.tracks import Tracks
@@ -87,6 +88,32 @@ def test_top_left_needs_the_image_height(tmp_path):
         read_long_csv(path, origin="bottom-right")
     with pytest.raises(InputError, match="positive number of pixels"):
         read_long_csv(path, origin="top-left", image_height=-3)
+
+
+def test_an_image_height_that_would_flip_nothing_is_refused(tmp_path):
+    # The long CSV's origin is bottom-left unless told: a height alone used to be ignored.
+    path = write(tmp_path, "long.csv", "frame,view,point,x,y\n1,top,a,1,2\n")
+    with pytest.raises(
+        InputError,
+        match=r"bottom-left origin \(the long CSV's default\), so "
+        "image_height 480 would flip nothing; pass origin='top-left'",
+    ):
+        read_long_csv(path, image_height=480)
+    dltdv = write(tmp_path, "t_xypts.csv", "pt1_cam1_X,pt1_cam1_Y\n1,2\n")
+    with pytest.raises(InputError, match="bottom-left origin, so image_height 480 would flip"):
+        read_dltdv(dltdv, cameras={1: "top"}, origin="bottom-left", image_height=480)
+
+
+def test_first_frame_numbers_the_rows(tmp_path):
+    dltdv = write(tmp_path, "t_xypts.csv", "pt1_cam1_X,pt1_cam1_Y\n1,2\n3,4\n")
+    t = read_dltdv(dltdv, cameras={1: "top"}, origin="bottom-left", first_frame=0)
+    np.testing.assert_array_equal(t.frames, [0, 1])
+    dlc = read_deeplabcut(write(tmp_path, "top.csv", DLC), image_height=600, first_frame=0)
+    np.testing.assert_array_equal(dlc.frames, [0, 1, 2])
+    with pytest.raises(InputError, match="first_frame must be >= 0, got -1"):
+        read_xmalab(dltdv, cameras={1: "top"}, origin="bottom-left", first_frame=-1)
+    with pytest.raises(InputError, match="first_frame must be a whole number"):
+        read_deeplabcut(write(tmp_path, "top.csv", DLC), image_height=600, first_frame=1.5)
 
 
 # ---------------------------------------------------------------- DLTdv
@@ -186,7 +213,8 @@ coords,x,y,likelihood,x,y,likelihood
 
 def test_deeplabcut_threshold_flip_and_frames(tmp_path):
     t = read_deeplabcut(write(tmp_path, "top.csv", DLC), image_height=600)
-    np.testing.assert_array_equal(t.frames, [0, 1, 2])
+    # DeepLabCut's index 0 is the video's first frame, frame 1 as DLTdv and the sheet count.
+    np.testing.assert_array_equal(t.frames, [1, 2, 3])
     assert t.labels == ("snout", "tail_base")
     assert list(t.views) == ["top"]
     np.testing.assert_array_equal(t.point("top", "snout"), [[10, 580], [11, 579], [NAN, NAN]])
@@ -244,7 +272,7 @@ coords,x,y,likelihood,x,y,likelihood
         write(tmp_path, "side.csv", side_text), view="side", origin="bottom-left"
     )
     both = merge_views(top, side)
-    np.testing.assert_array_equal(both.frames, [0, 1, 2, 3])
+    np.testing.assert_array_equal(both.frames, [1, 2, 3, 4])
     assert both.labels == ("snout", "tail_base")
     np.testing.assert_array_equal(both.point("side", "snout"), [[NAN, NAN]] * 2 + [[3, 4], [7, 8]])
     np.testing.assert_array_equal(both.point("side", "tail_base")[2], [1, 2])
@@ -255,6 +283,19 @@ coords,x,y,likelihood,x,y,likelihood
     other = Tracks(np.array([0]), ("snout", "jaw"), {"side": np.zeros((1, 2, 2))}, "o.csv")
     with pytest.raises(InputError, match=r"only o\.csv has 'jaw'"):
         merge_views(top, other)
+
+
+def test_read_view_reads_one_view_from_a_file_for_it(tmp_path):
+    side = read_view(write(tmp_path, "side.csv", DLC), "side", image_height=600)
+    assert list(side.views) == ["side"]
+    one_camera = write(tmp_path, "s_xypts.csv", "pt1_cam2_X,pt1_cam2_Y\n1,2\n")
+    t = read_view(one_camera, "side", origin="bottom-left")
+    np.testing.assert_array_equal(t.views["side"][0, 0], [1, 2])
+    with pytest.raises(InputError, match="holds cameras 1, 2, but a file for the top view"):
+        read_view(write(tmp_path, "b_xypts.csv", DLTDV), "top", image_height=1024)
+    long = write(tmp_path, "long.csv", LONG.replace("12,\n", "12,22\n"))
+    with pytest.raises(InputError, match="is the top view's file but holds the top and side"):
+        read_view(long, "top")
 
 
 # ---------------------------------------------------------------- point map

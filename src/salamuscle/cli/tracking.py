@@ -7,12 +7,14 @@ from typing import Annotated
 
 import numpy as np
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from salamuscle.cli.app import (
     app,
     clean_errors,
     console,
+    errors,
 )
 
 
@@ -26,16 +28,20 @@ def kinematics(
         float | None, typer.Option(help="Video frame rate for trials whose row gives none.")
     ] = None,
     smoothing: Annotated[
-        float | None,
-        typer.Option(help="csaps smoothing p in [0, 1], time in s (default: csaps' own)."),
-    ] = None,
+        str,
+        typer.Option(
+            help="harmonics (periodic fit, harmonics by GCV), gcv (spline, lambda by GCV), "
+            "csaps (the thesis' automatic p) or a csaps p in [0, 1] (time in s)."
+        ),
+    ] = "harmonics",
     max_gap: Annotated[int, typer.Option(help="Longest run of missing frames filled.")] = 3,
     curve: Annotated[str, typer.Option(help="Spine curve: cubic or linear.")] = "cubic",
     origin: Annotated[
         str | None, typer.Option(help="Pixel origin of the track files: top-left or bottom-left.")
     ] = None,
     image_height: Annotated[
-        float | None, typer.Option(help="Image height (px), to flip top-left files.")
+        float | None,
+        typer.Option(help="Image height (px), to flip top-left files (needs a top-left origin)."),
     ] = None,
     likelihood: Annotated[
         float | None, typer.Option(help="DeepLabCut likelihood threshold.")
@@ -68,10 +74,11 @@ def kinematics(
             read_options=options,
             overwrite=overwrite,
             progress=lambda text: (status.update(text), console.print(text)),
+            warn=lambda text: errors.print(f"[yellow]warning:[/] {escape(text)}", highlight=False),
         )
     summary = result.summary
     table = Table(title=f"Median kinematics at 1 Hz over {summary.n_trials} trials")
-    for col in ("joint", "amplitude rad", "sd", "phase lag rad", "sd"):
+    for col in ("joint", "amplitude rad", "sd", "sine fit rad", "phase lag rad", "sd"):
         table.add_column(col, justify="right")
     lag = np.concatenate([[np.nan], summary.lag_median])
     lag_sd = np.concatenate([[np.nan], summary.lag_sd])
@@ -80,6 +87,7 @@ def kinematics(
             str(j + 1),
             f"{summary.amplitude_median[j]:.3f}",
             f"{summary.amplitude_sd[j]:.3f}",
+            f"{summary.sinefit_amplitude_median[j]:.3f}",
             "-" if j == 0 else f"{lag[j]:.2f}",
             "-" if j == 0 else f"{lag_sd[j]:.2f}",
         )
@@ -87,4 +95,7 @@ def kinematics(
     rejected = [e for e in result.entries if e.rejected]
     for e in rejected:
         console.print(f"video {e.video} left out: {e.rejected}")
-    console.print(f"wrote {len(result.files)} files into {result.out}/ (target.csv, summary.html)")
+    console.print(
+        f"wrote {len(result.files)} files into {result.out}/ (target.csv, target_sinefit.csv, "
+        "trials.csv, summary.html)"
+    )

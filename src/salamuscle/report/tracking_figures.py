@@ -5,12 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
-from salamuscle.report.curves import save_figure
+from salamuscle.report.curves import save_figure, subplots
 from salamuscle.target import Target
 
 
@@ -18,7 +15,7 @@ def sine_fit_figure(trial, path: Path) -> Path:
     """Raw and smoothed joint angles of one trial with their sine fits and (max-min)/2
     levels (thesis figs 2.7-2.8)."""
     n = trial.angles.shape[1]
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         n, 1, sharex=True, figsize=(8, 1.2 * n + 1), squeeze=False, layout="constrained"
     )
     fit = trial.fit
@@ -29,7 +26,9 @@ def sine_fit_figure(trial, path: Path) -> Path:
             + fit.offset[j]
         )
         ax.plot(t, trial.angles[:, j], ".", ms=3, color="grey", label="segmented")
-        ax.plot(t, trial.smoothed[:, j], color="tab:blue", lw=1.2, label="smoothed (csaps)")
+        ax.plot(
+            t, trial.smoothed[:, j], color="tab:blue", lw=1.2, label=f"smoothed ({trial.smoothing})"
+        )
         ax.plot(t, model, color="tab:red", ls="--", lw=1, label="sine fit")
         mid = 0.5 * (trial.smoothed[:, j].max() + trial.smoothed[:, j].min())
         for level in (mid - trial.amplitude_rad[j], mid + trial.amplitude_rad[j]):
@@ -53,7 +52,7 @@ def median_figure(trials, quantity: str, summary, path: Path) -> Path:
         median, sd, first = summary.lag_median, summary.lag_sd, 2
         label = "phase lag to the previous joint (rad)"
     joints = np.arange(first, first + median.size)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4))
     for row in values:
         ax.plot(joints, row, color="grey", alpha=0.4, lw=0.8)
     ax.errorbar(joints, median, yerr=sd, color="black", marker="o", capsize=3, label="median")
@@ -69,7 +68,7 @@ def final_kinematics_figure(target: Target, path: Path) -> Path:
     """One cycle of the median joint angles at 1 Hz, the target (thesis fig 2.11)."""
     t = np.linspace(0.0, 1.0 / target.frequency, 200)
     angles = target.desired_angles(t)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4))
     cmap = matplotlib.colormaps["viridis"]
     for j in range(target.n_joints):
         ax.plot(t, angles[:, j], color=cmap(j / max(1, target.n_joints - 1)), label=f"{j + 1}")
@@ -85,7 +84,7 @@ def segmentation_figure(trials, summary, path: Path) -> Path:
     robot_x, animal_x = trials[0].robot_positions_l, trials[0].animal_positions_l
     robot = summary.amplitude_median
     animal = np.median([t.animal_amplitude_rad for t in trials], axis=0)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4))
     ax.plot(robot_x, robot, "o", color="tab:blue", label="robot segmentation (L/4.5)")
     ax.plot(animal_x, animal, "s", color="tab:orange", label="animal segmentation (L/16)")
     trunk = robot_x <= 1.0 + 1e-9

@@ -25,7 +25,9 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
     for e in entries:
         t = by_video.get(e.video)
         if t is None:
-            rows.append([e.video, e.kind, e.animal, f"rejected: {e.rejected}", None, None, None])
+            rows.append(
+                [e.video, e.kind, e.animal, f"rejected: {e.rejected}", None, None, None, None]
+            )
         else:
             rows.append(
                 [
@@ -36,11 +38,21 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
                     t.frequency_hz,
                     t.speed_l_per_s,
                     t.reference_cm,
+                    f"{t.first_frame} to {t.last_frame}" + (" (trimmed)" if t.trimmed else ""),
                 ]
             )
     sheet = Table(
         "Trials",
-        ["video", "kind", "animal", "status", "frequency (Hz)", "speed (L/s)", "L (cm)"],
+        [
+            "video",
+            "kind",
+            "animal",
+            "status",
+            "frequency (Hz)",
+            "speed (L/s)",
+            "L (cm)",
+            "frames",
+        ],
         rows,
     )
     n = summary.amplitude_median.size
@@ -48,12 +60,22 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
     lag_sd = np.concatenate([[np.nan], summary.lag_sd])
     target = Table(
         "Median kinematics at 1 Hz (the target)",
-        ["joint", "amplitude (rad)", "sd", "phase lag (rad)", "sd"],
+        [
+            "joint",
+            "amplitude (rad)",
+            "sd",
+            "sine-fit amplitude (rad)",
+            "sd",
+            "phase lag (rad)",
+            "sd",
+        ],
         [
             [
                 j + 1,
                 float(summary.amplitude_median[j]),
                 float(summary.amplitude_sd[j]),
+                float(summary.sinefit_amplitude_median[j]),
+                float(summary.sinefit_amplitude_sd[j]),
                 float(lag[j]),
                 float(lag_sd[j]),
             ]
@@ -69,8 +91,11 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
         f"{summary.n_trials} trials analysed; median frequency "
         f"{summary.frequency_median_hz:.3g} Hz; median stride {summary.stride_median_l:.3g} L "
         "per cycle (L: head base to hips); amplitude slope ratio of the animal's segmentation "
-        f"to the robot's {summary.segmentation_ratio:.3g} (thesis: 0.32)."
+        f"to the robot's {summary.segmentation_ratio:.3g} (thesis: 0.32).",
+        f"Amplitudes are (max-min)/2 of the angles smoothed by {trials[0].smoothing} "
+        "(target.csv); the sine-fit amplitudes are in target_sinefit.csv.",
     ]
+    notes += [note for t in trials for note in t.notes]
     if 0 < summary.segmentation_ratio < 1:
         notes.append(
             f"With this ratio the robot's force-length width would be w = "

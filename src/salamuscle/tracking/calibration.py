@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import math
+import warnings
 from dataclasses import dataclass, field
 from numbers import Real
 from pathlib import Path
@@ -32,12 +33,14 @@ from scipy.spatial import Delaunay, QhullError, cKDTree
 
 from salamuscle import tomlfile
 from salamuscle.errors import InputError
+from salamuscle.tracking.tracks import TrackingWarning
 
 DISTORTION_COLUMNS = ("distorted_x", "distorted_y", "corrected_x", "corrected_y")
 
 _VIEW_POINTS = ("principal_point_px", "principal_point_cm")
 _VIEW_NUMBERS = ("near_scale_px_per_cm", "far_scale_px_per_cm", "near_depth_cm", "far_depth_cm")
 _VIEW_KEYS = set(_VIEW_POINTS + _VIEW_NUMBERS)
+_VIEW_OPTIONAL = {"distortion", "image_size_px"}
 _VIEW_AXES = {"top": ("x", "y", "z"), "side": ("x", "z", "y")}  # in-plane a, b; depth
 
 
@@ -111,6 +114,25 @@ class DistortionTable:
                 "the table's convex hull, where there is no correction; extend the table."
             )
         return out.reshape(points.shape)
+
+    def covers(self, width_px: float, height_px: float) -> bool:
+        """Whether the table's convex hull holds the whole image, 0 to ``width_px`` by 0 to
+        ``height_px`` (the hull is convex, so its four corners suffice; half a pixel of
+        slack at each edge, where pixel centres end)."""
+        corners = np.array(
+            [
+                [0.5, 0.5],
+                [width_px - 0.5, 0.5],
+                [0.5, height_px - 0.5],
+                [width_px - 0.5, height_px - 0.5],
+            ]
+        )
+        return not bool(self.outside(corners).any())
+
+    def extent(self) -> str:
+        """The distorted positions' bounding box, in words, for messages."""
+        lo, hi = self.distorted.min(axis=0), self.distorted.max(axis=0)
+        return f"x {lo[0]:.0f} to {hi[0]:.0f} px, y {lo[1]:.0f} to {hi[1]:.0f} px"
 
     def outside(self, points) -> np.ndarray:
         """Boolean (...,): which finite points of ``points`` (..., 2) lie outside the table's
@@ -191,7 +213,10 @@ class ViewCalibration:
     ``far_scale_px_per_cm``: px per cm on the calibration cube's plane nearer the source and
     on the one farther from it; ``near_depth_cm`` and ``far_depth_cm``: the world depth
     coordinate of those planes (z for the top view, y for the side view); ``distortion``:
-    the view's lens-distortion table, if any; ``name`` names the view in messages.
+    the view's lens-distortion table, if any; ``name`` names the view in messages;
+    ``image_size_px`` (width, height), if given, is checked against the distortion table:
+    a table that does not cover the image gives a `TrackingWarning` (tracked points
+    outside it are refused when a trial is analysed).
 
     The cm/px ratio 1/scale is linear in depth (exact for a point source, by Thales). It is
     extrapolated beyond the two planes, which is exact as far as the model holds (flat
@@ -206,6 +231,7 @@ class ViewCalibration:
     far_depth_cm: float
     distortion: DistortionTable | None = None
     name: str = ""
+    image_size_px: tuple[float, float] | None = None
     _cm_per_px: tuple[float, float] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -243,6 +269,23 @@ class ViewCalibration:
             )
         if self.distortion is not None and not isinstance(self.distortion, DistortionTable):
             raise InputError(f"calibration: {view} distortion must be a DistortionTable.")
+        if self.image_size_px is not None:
+            size = np.array(self.image_size_px, dtype=float)
+            if size.shape != (2,) or not np.all(np.isfinite(size) & (size > 0)):
+                raise InputError(
+                    f"calibration: {view} image_size_px must be 2 positive numbers (width, "
+                    f"height), got {self.image_size_px!r}."
+                )
+            object.__setattr__(self, "image_size_px", (float(size[0]), float(size[1])))
+            table = self.distortion
+            if table is not None and not table.covers(*size):
+                warnings.warn(
+                    f"{view} distortion table {table.source} ({table.extent()}) does not cover "
+                    f"the {size[0]:g} x {size[1]:g} px image; tracked points outside it have no "
+                    "correction and are refused.",
+                    TrackingWarning,
+                    stacklevel=3,
+                )
         # cm/px = c0 + c1 * depth through the two planes.
         near, far = 1.0 / self.near_scale_px_per_cm, 1.0 / self.far_scale_px_per_cm
         slope = (far - near) / (self.far_depth_cm - self.near_depth_cm)
@@ -375,7 +418,7 @@ def _view_from_toml(path: Path, name: str, table) -> ViewCalibration:
     where = f"{path} [{name}]"
     if not isinstance(table, dict):
         raise InputError(f"{path}: {name} must be a table ([{name}]), got {table!r}.")
-    tomlfile.check_keys(where, table, _VIEW_KEYS | {"distortion"}, _VIEW_KEYS)
+    tomlfile.check_keys(where, table, _VIEW_KEYS | _VIEW_OPTIONAL, _VIEW_KEYS)
     a, b, depth = _VIEW_AXES[name]
     values: dict = {}
     for key in _VIEW_POINTS:
@@ -402,7 +445,15 @@ def _view_from_toml(path: Path, name: str, table) -> ViewCalibration:
         if not isinstance(file, str) or not file:
             raise InputError(f"{where}: distortion must be a file name, got {file!r}.")
         distortion = read_distortion_table(path.parent / file)
-    return ViewCalibration(distortion=distortion, name=name, **values)
+    size = None
+    if "image_size_px" in table:
+        value = table["image_size_px"]
+        if isinstance(value, list) and len(value) != 2:
+            raise InputError(
+                f"{where}: image_size_px needs 2 values (width, height), got {value!r}."
+            )
+        size = tuple(tomlfile.numbers(where, "image_size_px", table["image_size_px"], 2))
+    return ViewCalibration(distortion=distortion, name=name, image_size_px=size, **values)
 
 
 def read_calibration(path: str | Path) -> Calibration:

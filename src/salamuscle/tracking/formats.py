@@ -2,8 +2,13 @@
 CSV), merging of single-view files, and the point map from tracked labels to skeletal roles.
 
 Every reader returns a `Tracks` in pixels with the origin at the image's bottom-left corner and
-y upwards: files with a top-left origin are flipped, y' = image_height - y (px). Missing points
-are NaN. Errors are `InputError` sentences naming the file, the line and the column.
+y upwards: files with a top-left origin are flipped, y' = image_height - y (px); an
+image_height given for a file read with a bottom-left origin is refused (it would flip
+nothing). Missing points are NaN. Frames are video frame numbers: the long CSV's as written,
+DLTdv's and XMALab's row index + ``first_frame``, DeepLabCut's frame index + ``first_frame``
+(DeepLabCut counts from 0); ``first_frame`` is the number of the video's first frame, 1 by
+default, as DLTdv, XMALab and the trial sheet count. Errors are `InputError` sentences naming
+the file, the line and the column.
 """
 
 from __future__ import annotations
@@ -121,7 +126,9 @@ def _frame(cell: str, path: Path, line: int, column: str, hint: str = "") -> int
     return int(value)
 
 
-def _check_origin(origin: str, image_height: HeightArg, path: Path) -> None:
+def _check_origin(origin: str, image_height: HeightArg, path: Path, default: str = "") -> None:
+    """Refuse an unknown origin, a top-left one without image_height, and an image_height
+    that a bottom-left origin would ignore (``default`` names where that origin came from)."""
     if origin not in ORIGINS:
         raise InputError(f"origin must be 'top-left' or 'bottom-left', got {origin!r}.")
     if origin == "top-left" and image_height is None:
@@ -129,6 +136,20 @@ def _check_origin(origin: str, image_height: HeightArg, path: Path) -> None:
             f"{path} has a top-left origin, so image_height (px) is needed to flip y to the "
             "bottom-left origin; give it, or origin='bottom-left' if the file already is."
         )
+    if origin == "bottom-left" and image_height is not None:
+        raise InputError(
+            f"{path} is read with a bottom-left origin{default}, so image_height "
+            f"{image_height!r} would flip nothing; pass origin='top-left' (--origin top-left) "
+            "if its y runs downwards, or leave image_height out."
+        )
+
+
+def _check_first_frame(first_frame) -> int:
+    if isinstance(first_frame, bool) or not isinstance(first_frame, int | np.integer):
+        raise InputError(f"first_frame must be a whole number, got {first_frame!r}.")
+    if first_frame < 0:
+        raise InputError(f"first_frame must be >= 0, got {first_frame}.")
+    return int(first_frame)
 
 
 def _flip(views: dict[str, np.ndarray], origin: str, image_height: HeightArg) -> None:
@@ -191,7 +212,7 @@ def read_long_csv(
     frame x view x point; ``view`` is top or side; x, y in px, empty (or NaN) when missing.
     '#' lines are comments. Frames are the sorted union, labels in order of appearance."""
     path = Path(path)
-    _check_origin(origin, image_height, path)
+    _check_origin(origin, image_height, path, " (the long CSV's default)")
     rows = _lines(path, comments=True)
     _, header = rows[0]
     _check_header(path, header, LONG_COLUMNS)
@@ -266,13 +287,21 @@ def read_dltdv(
     cameras: Mapping[int, str] = DEFAULT_CAMERAS,
     origin: str = "top-left",
     image_height: HeightArg = None,
+    first_frame: int = 1,
 ) -> Tracks:
     """DLTdv (Hedrick 2008) ``*xypts.csv``: header ``pt1_cam1_X, pt1_cam1_Y, pt1_cam2_X, ...``,
-    one row per video frame (frame = row index + 1), NaN or empty where untracked; px.
-    ``cameras`` maps camera numbers to views (cameras not named are skipped). Labels
-    ``pt1``, ``pt2``, ... ``image_height`` (px) is one number or one per view."""
+    one row per video frame (frame = row index + ``first_frame``), NaN or empty where
+    untracked; px. ``cameras`` maps camera numbers to views (cameras not named are skipped).
+    Labels ``pt1``, ``pt2``, ... ``image_height`` (px) is one number or one per view."""
     return _read_wide(
-        Path(path), _DLTDV_COLUMN, "DLTdv xypts", "ptN_camM_X/Y", cameras, origin, image_height
+        Path(path),
+        _DLTDV_COLUMN,
+        "DLTdv xypts",
+        "ptN_camM_X/Y",
+        cameras,
+        origin,
+        image_height,
+        first_frame,
     )
 
 
@@ -281,10 +310,12 @@ def read_xmalab(
     cameras: Mapping[int, str] = DEFAULT_CAMERAS,
     origin: str = "top-left",
     image_height: HeightArg = None,
+    first_frame: int = 1,
 ) -> Tracks:
     """XMALab "2D points" export: header ``<marker>_cam1_X, <marker>_cam1_Y, <marker>_cam2_X,
-    ...`` (marker names may hold underscores), one row per frame (frame = row index + 1), NaN
-    where untracked; px. Labels are the marker names; options as in `read_dltdv`."""
+    ...`` (marker names may hold underscores), one row per frame (frame = row index +
+    ``first_frame``), NaN where untracked; px. Labels are the marker names; options as in
+    `read_dltdv`."""
     return _read_wide(
         Path(path),
         _XMALAB_COLUMN,
@@ -293,6 +324,7 @@ def read_xmalab(
         cameras,
         origin,
         image_height,
+        first_frame,
     )
 
 
@@ -304,8 +336,10 @@ def _read_wide(
     cameras: Mapping[int, str],
     origin: str,
     image_height: HeightArg,
+    first_frame: int,
 ) -> Tracks:
     cameras = _check_cameras(cameras)
+    first_frame = _check_first_frame(first_frame)
     _check_origin(origin, image_height, path)
     rows = _lines(path, comments=False)
     _, header = rows[0]
@@ -359,7 +393,7 @@ def _read_wide(
             xy[r, p, axis] = _number(cells[i], path, line, repr(header[i]))
     _check_pairs(path, views, labels, [line for line, _ in data])
     _flip(views, origin, image_height)
-    return Tracks(np.arange(1, len(data) + 1), tuple(labels), views, str(path))
+    return Tracks(np.arange(len(data)) + first_frame, tuple(labels), views, str(path))
 
 
 # ---------------------------------------------------------------- DeepLabCut
@@ -371,12 +405,15 @@ def read_deeplabcut(
     likelihood_threshold: float = 0.6,
     origin: str = "top-left",
     image_height: HeightArg = None,
+    first_frame: int = 1,
 ) -> Tracks:
     """DeepLabCut (single-animal) analysis CSV of one view: header rows ``scorer, ...``,
     ``bodyparts, <part> x3, ...``, ``coords, x, y, likelihood, ...``, then one row per frame
-    ``<frame index>, x, y, likelihood, ...`` (px; frame index as in the file, from 0).
+    ``<frame index>, x, y, likelihood, ...`` (px; DeepLabCut's index counts from 0, the
+    frame number is index + ``first_frame``, so video frame 1 by default is index 0).
     A point whose likelihood is below ``likelihood_threshold`` (or NaN) becomes NaN."""
     path = Path(path)
+    first_frame = _check_first_frame(first_frame)
     if view not in VIEWS:
         raise InputError(f"view must be top or side, got {view!r}.")
     try:
@@ -470,7 +507,7 @@ def read_deeplabcut(
     views = {view: xy}
     _check_pairs(path, views, labels, [data[i][0] for i in order])
     _flip(views, origin, image_height)
-    return Tracks(np.array(frames)[order], tuple(labels), views, str(path))
+    return Tracks(np.array(frames)[order] + first_frame, tuple(labels), views, str(path))
 
 
 # ---------------------------------------------------------------- merging
@@ -503,6 +540,42 @@ def merge_views(a: Tracks, b: Tracks) -> Tracks:
             out[rows] = np.asarray(xy)[:, cols]
             views[view] = out
     return Tracks(frames, a.labels, views, f"{a.source} + {b.source}")
+
+
+def read_view(path: str | Path, view: str, format: str | None = None, **options) -> Tracks:
+    """One view from a file meant to hold only it (one file per view, as DeepLabCut
+    writes them; combine two with `merge_views`): a DeepLabCut CSV is read as ``view``; a
+    DLTdv or XMALab file must hold one camera (or ``cameras`` map one to ``view``); a long
+    CSV must hold only ``view`` rows. ``format`` and ``options`` as in `read_tracks`."""
+    path = Path(path)
+    if view not in VIEWS:
+        raise InputError(f"view must be top or side, got {view!r}.")
+    if format is None:
+        format = detect_format(path)
+    if format == "deeplabcut":
+        if options.get("view", view) != view:
+            raise InputError(f"{path} is read as the {view} view, not {options['view']!r}.")
+        options = {**options, "view": view}
+    elif format in ("dltdv", "xmalab") and "cameras" not in options:
+        pattern = _DLTDV_COLUMN if format == "dltdv" else _XMALAB_COLUMN
+        header = _lines(path, comments=False)[0][1]
+        cameras = sorted({int(m.group(2)) for c in header if (m := pattern.fullmatch(c))})
+        if len(cameras) > 1:
+            raise InputError(
+                f"{path} holds cameras {', '.join(map(str, cameras))}, but a file for the "
+                f"{view} view must hold one; name it in tracks instead, or map one camera "
+                f"with cameras={{N: '{view}'}}."
+            )
+        if cameras:
+            options = {**options, "cameras": {cameras[0]: view}}
+    tracks = read_tracks(path, format, **options)
+    if set(tracks.views) != {view}:
+        held = " and ".join(tracks.views) or "no"
+        raise InputError(
+            f"{path} is the {view} view's file but holds the {held} view; a file for one view "
+            "must hold only that view."
+        )
+    return tracks
 
 
 # ---------------------------------------------------------------- point map

@@ -9,8 +9,10 @@ interruption leaves the output folder as it was.
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+import warnings
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,10 +22,12 @@ from salamuscle.output_folder import check_replaceable, write_staged
 from salamuscle.target import Target, write_target_csv
 from salamuscle.tracking import formats, signals
 from salamuscle.tracking.calibration import read_calibration
+from salamuscle.tracking.tracks import TrackingWarning, Tracks
 from salamuscle.tracking.trial import TrialKinematics, analyse_trial
 from salamuscle.tracking.trials import Summary, TrialEntry, read_trial_sheet, summarise
 
 RESULT_MARKER = "target.csv"
+MIN_GRID_SHARE = 0.5  # of the sheet's frames a track file must hold, else the sheet is wrong
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,25 @@ class KinematicsResult:
     files: list[Path]
 
 
+def _warn(text: str) -> None:
+    warnings.warn(text, TrackingWarning, stacklevel=3)
+
+
+@contextmanager
+def _routed(warn: Callable[[str], None]) -> Iterator[None]:
+    """Send the `TrackingWarning`s raised inside to ``warn``; other warnings go on."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TrackingWarning)
+        yield
+    for message in caught:
+        if issubclass(message.category, TrackingWarning):
+            warn(str(message.message))
+        else:
+            warnings.warn_explicit(
+                message.message, message.category, message.filename, message.lineno
+            )
+
+
 def run_kinematics(
     sheet: Path,
     calibration: Path,
@@ -43,20 +66,27 @@ def run_kinematics(
     out: Path,
     *,
     fps: float | None = None,
-    smoothing: float | None = None,
+    smoothing: str | float | None = None,
     max_gap: int = signals.DEFAULT_MAX_GAP,
     curve: str = "cubic",
     read_options: dict | None = None,
     overwrite: bool = False,
     progress: Callable[[str], None] = lambda text: None,
+    warn: Callable[[str], None] = _warn,
 ) -> KinematicsResult:
     """Analyse every accepted trial of ``sheet`` and write the results into ``out``.
-    ``fps`` applies to trials whose sheet row gives none; ``read_options`` pass to the
-    track importers (origin, image_height, cameras, likelihood_threshold)."""
+    ``fps`` applies to trials whose sheet row gives none; ``smoothing`` as
+    `signals.check_smoothing`; ``read_options`` pass to the track importers (origin,
+    image_height, cameras, likelihood_threshold, first_frame). Each trial is read at the
+    sheet's frames start_frame, start_frame + step_frame, ... up to end_frame. ``progress``
+    gets a line per step, ``warn`` a sentence per thing worked around (a trimmed trial;
+    by default a `TrackingWarning`)."""
     out = Path(out)
+    smoothing = signals.check_smoothing(smoothing)
     check_replaceable(out, RESULT_MARKER, overwrite, "kinematics")
     entries = read_trial_sheet(sheet)
-    rig = read_calibration(calibration)
+    with _routed(warn):
+        rig = read_calibration(calibration)
     mapping = formats.read_point_map(point_map)
     analysed = []
     accepted = [e for e in entries if e.rejected is None]
@@ -67,47 +97,96 @@ def run_kinematics(
             raise InputError(
                 f"trial {entry.video}: the sheet gives no fps; add an fps column or pass --fps."
             )
-        tracks = formats.read_tracks(entry.tracks, entry.format, **(read_options or {}))
-        tracks = _frames_of(tracks, entry)
-        tracks = formats.apply_point_map(tracks, mapping)
-        try:
-            analysed.append(
-                analyse_trial(
-                    tracks,
-                    rig,
-                    rate,
-                    name=entry.video,
-                    smoothing=smoothing,
-                    max_gap=max_gap,
-                    curve=curve,
-                )
+        tracks, spans = _read(entry, read_options or {})
+        tracks, unused = _frames_of(tracks, entry, spans)
+        if unused:
+            progress(
+                f"trial {entry.video}: {unused} tracked frames between start_frame and "
+                f"end_frame are off its step_frame {entry.step_frame} and not used"
             )
-        except InputError as exc:
-            raise InputError(f"trial {entry.video}: {exc}") from None
+        tracks = formats.apply_point_map(tracks, mapping)
+        with _routed(warn):
+            trial = analyse_trial(
+                tracks,
+                rig,
+                rate,
+                name=entry.video,
+                smoothing=smoothing,
+                max_gap=max_gap,
+                curve=curve,
+            )
+        analysed.append(trial)
     summary = summarise(analysed)
-    target = summary.target(f"salamuscle kinematics of {Path(sheet).name}, {len(analysed)} trials")
+    source = f"salamuscle kinematics of {Path(sheet).name}, {len(analysed)} trials"
+    target = summary.target(source)
+    fitted = summary.target(f"{source}, sine-fit amplitudes", amplitude="sinefit")
     progress("writing")
-    moved = write_staged(out, lambda staging: _write(staging, entries, analysed, summary, target))
+    moved = write_staged(
+        out, lambda staging: _write(staging, entries, analysed, summary, target, fitted)
+    )
     return KinematicsResult(entries, analysed, summary, target, out, moved)
 
 
-def _frames_of(tracks, entry: TrialEntry):
-    """The tracked frames between the sheet's start and end frames."""
-    keep = (tracks.frames >= entry.start_frame) & (tracks.frames <= entry.end_frame)
-    if keep.sum() < 4:
+def _read(entry: TrialEntry, options: dict) -> tuple[Tracks, dict[str, tuple[Path, Tracks]]]:
+    """The trial's tracks, both views, and the file each view came from with its tracks."""
+    if entry.tracks is not None:
+        if (entry.format or formats.detect_format(entry.tracks)) == "deeplabcut":
+            raise InputError(
+                f"trial {entry.video}: tracks names the DeepLabCut file {entry.tracks}, which "
+                "holds one view; name the top and side files in top_tracks and side_tracks."
+            )
+        tracks = formats.read_tracks(entry.tracks, entry.format, **options)
+        return tracks, {view: (entry.tracks, tracks) for view in tracks.views}
+    files = {"top": entry.top_tracks, "side": entry.side_tracks}
+    per_view = {v: formats.read_view(f, v, entry.format, **options) for v, f in files.items()}
+    spans = {v: (files[v], per_view[v]) for v in files}
+    return formats.merge_views(per_view["top"], per_view["side"]), spans
+
+
+def _frames_of(tracks: Tracks, entry: TrialEntry, spans) -> tuple[Tracks, int]:
+    """(tracks at the sheet's frames start_frame + k step_frame <= end_frame, NaN where a
+    file lacks one, how many other tracked frames in between are left out). A file that
+    does not reach from start_frame to end_frame is refused, naming its view when the
+    views come from two files; so is one holding under half of the sheet's frames."""
+    start, step, end = entry.start_frame, entry.step_frame, entry.end_frame
+    for view, (path, held) in spans.items():
+        if held.frames[0] > start or held.frames[-1] < end:
+            whose = "" if entry.tracks is not None else f"the {view} view's file "
+            raise InputError(
+                f"trial {entry.video}: {whose}{path.name} holds frames {held.frames[0]} to "
+                f"{held.frames[-1]}, which do not cover the sheet's start_frame {start} to "
+                f"end_frame {end}; check the sheet or the file (video frames count from 1)."
+            )
+    grid = np.arange(start, end + 1, step)
+    present = np.isin(grid, tracks.frames)
+    if present.sum() < MIN_GRID_SHARE * grid.size or present.sum() < 4:
         raise InputError(
-            f"trial {entry.video}: {int(keep.sum())} tracked frames lie between frames "
-            f"{entry.start_frame} and {entry.end_frame}."
+            f"trial {entry.video}: only {int(present.sum())} of the {grid.size} frames "
+            f"{start}, {start + step}, ... {grid[-1]} (start_frame, step_frame, end_frame) are "
+            f"in {' and '.join(sorted({path.name for path, _ in spans.values()}))}; check "
+            "start_frame and step_frame."
         )
-    views = {v: xy[keep] for v, xy in tracks.views.items()}
-    return replace(tracks, frames=tracks.frames[keep], views=views)
+    rows = np.searchsorted(tracks.frames, grid[present])
+    inside = (tracks.frames >= start) & (tracks.frames <= end) & ~np.isin(tracks.frames, grid)
+    unused = 0
+    views = {}
+    for view, xy in tracks.views.items():
+        xy = np.asarray(xy)
+        picked = np.full((grid.size, *xy.shape[1:]), np.nan)
+        picked[present] = xy[rows]
+        views[view] = picked
+        unused = max(unused, int(np.isfinite(xy[inside]).any(axis=(1, 2)).sum()))
+    return Tracks(grid, tracks.labels, views, tracks.source), unused
 
 
-def _write(folder: Path, entries, trials, summary: Summary, target: Target) -> list[Path]:
+def _write(
+    folder: Path, entries, trials, summary: Summary, target: Target, fitted: Target
+) -> list[Path]:
     from salamuscle.report import tracking_figures as figs
     from salamuscle.report.tracking_page import write_summary_page
 
     files = [write_target_csv(target, folder / "target.csv")]
+    files.append(write_target_csv(fitted, folder / "target_sinefit.csv"))
     files.append(_trials_table(entries, trials, folder / "trials.csv"))
     fig_dir = folder / "figures"
     figures = {
@@ -130,12 +209,16 @@ def _trials_table(entries, trials, path: Path) -> Path:
     """One row per sheet entry: accepted ones with their kinematics, rejected with why."""
     by_video = {t.name: t for t in trials}
     n = trials[0].amplitude_rad.size
+    joints = range(1, n + 1)
     header = (
         [
             "video",
             "kind",
             "animal",
             "status",
+            "first_frame",
+            "last_frame",
+            "trimmed",
             "frequency_hz",
             "speed_cm_per_s",
             "speed_l_per_s",
@@ -143,8 +226,10 @@ def _trials_table(entries, trials, path: Path) -> Path:
             "smoothing",
             "interpolated",
         ]
-        + [f"amplitude_{j}_rad" for j in range(1, n + 1)]
+        + [f"amplitude_{j}_rad" for j in joints]
         + [f"phase_lag_{j}_rad" for j in range(2, n + 1)]
+        + [f"sinefit_amplitude_{j}_rad" for j in joints]
+        + [f"smoothing_{j}" for j in joints]
     )
     with open(path, "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
@@ -156,18 +241,18 @@ def _trials_table(entries, trials, path: Path) -> Path:
                 writer.writerow(row + [""] * (len(header) - len(row)))
                 continue
             writer.writerow(
-                [e.video, e.kind, e.animal, "analysed"]
+                [e.video, e.kind, e.animal, "analysed", t.first_frame, t.last_frame]
+                + [t.trimmed or "no"]
                 + [
                     f"{v:.6g}"
-                    for v in (
-                        t.frequency_hz,
-                        t.speed_cm_per_s,
-                        t.speed_l_per_s,
-                        t.reference_cm,
-                        t.smoothing,
-                    )
+                    for v in (t.frequency_hz, t.speed_cm_per_s, t.speed_l_per_s, t.reference_cm)
                 ]
-                + [t.interpolated]
-                + [f"{v:.6g}" for v in np.concatenate([t.amplitude_rad, t.phase_lag_rad])]
+                + [t.smoothing, t.interpolated]
+                + [
+                    f"{v:.6g}"
+                    for v in np.concatenate([t.amplitude_rad, t.phase_lag_rad, t.fit.amplitude])
+                ]
+                # p is 1 - 1e-7 or so for time in s: 12 digits keep it apart from 1.
+                + [f"{v:.12g}" for v in t.smoothing_parameter]
             )
     return path

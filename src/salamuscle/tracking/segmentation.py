@@ -116,19 +116,22 @@ def segment(
     segments: int = ROBOT_SEGMENTS,
     per_reference: float = ROBOT_SEGMENTS_PER_REFERENCE,
     curve: str = "cubic",
+    frames: np.ndarray | None = None,
 ) -> Segmented:
     """Every frame: ``snout``, ``hip_left``, ``hip_right`` (F, 2) cm, ``spine`` (F, K, 2) cm
     (spine_1 first). The robot's segmentation by default; the animal's is
-    ``segments=16, per_reference=16``."""
-    frames = spine.shape[0]
-    points = np.empty((frames, segments + 2, 2))
-    angles = np.empty((frames, segments))
-    reference = np.empty(frames)
-    for f in range(frames):
+    ``segments=16, per_reference=16``. ``frames`` (F,) numbers the frames in messages (the
+    video frame numbers; default 1 to F)."""
+    count = spine.shape[0]
+    numbers = np.arange(1, count + 1) if frames is None else np.asarray(frames)
+    points = np.empty((count, segments + 2, 2))
+    angles = np.empty((count, segments))
+    reference = np.empty(count)
+    for f in range(count):
         try:
             points[f], angles[f], reference[f] = segment_frame(
                 snout[f], spine[f], hip_left[f], hip_right[f], segments, per_reference, curve
             )
         except InputError as exc:
-            raise InputError(f"frame {f + 1}: {exc}") from None
+            raise InputError(f"frame {numbers[f]}: {exc}") from None
     return Segmented(points, angles, reference, reference / per_reference)

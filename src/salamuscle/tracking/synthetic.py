@@ -179,9 +179,65 @@ def _view_toml(name: str, view: ViewCalibration, table: str) -> str:
             f"near_depth_cm = {view.near_depth_cm}",
             f"far_depth_cm = {view.far_depth_cm}",
             f'distortion = "{table}"',
+            f"image_size_px = [{IMAGE_SIZE}, {IMAGE_SIZE}]",
             "",
         ]
     )
+
+
+def _cell(value: float) -> str:
+    return "" if np.isnan(value) else f"{value:.3f}"
+
+
+def _write_long(path: Path, frames, pixels, labels) -> None:
+    lines = ["frame,view,point,x,y"]
+    for view, tracks in pixels.items():
+        for role, px in tracks.items():
+            for frame, (x, y) in zip(frames, px, strict=True):
+                lines.append(f"{frame},{view},{labels[role]},{_cell(x)},{_cell(y)}")
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _write_dltdv(path: Path, pixels, labels) -> None:
+    """DLTdv xypts: camera 1 top, camera 2 side, top-left origin, a row per video frame."""
+    columns = []
+    header = []
+    for role, label in labels.items():
+        for cam, view in ((1, "top"), (2, "side")):
+            px = pixels[view][role].copy()
+            px[:, 1] = IMAGE_SIZE - px[:, 1]
+            columns += [px[:, 0], px[:, 1]]
+            header += [f"{label}_cam{cam}_X", f"{label}_cam{cam}_Y"]
+    rows = np.column_stack(columns)
+    lines = [",".join(header)]
+    lines += [",".join("NaN" if np.isnan(v) else f"{v:.3f}" for v in row) for row in rows]
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+def _write_deeplabcut(path: Path, tracks, labels) -> None:
+    """A DeepLabCut analysis CSV of one view: frame index from 0, top-left origin; a lost
+    point keeps a position but gets a likelihood (0.05) below the default threshold."""
+    scorer = "DLC_resnet50_syntheticJan1shuffle1_100000"
+    parts = [labels[role] for role in tracks]
+    lines = [
+        ",".join(["scorer"] + [scorer] * 3 * len(parts)),
+        ",".join(["bodyparts"] + [part for part in parts for _ in range(3)]),
+        ",".join(["coords"] + ["x", "y", "likelihood"] * len(parts)),
+    ]
+    size = next(iter(tracks.values())).shape[0]
+    for index in range(size):
+        cells = [str(index)]
+        for px in tracks.values():
+            x, y = px[index]
+            if np.isnan(x):  # DeepLabCut always guesses a place, with a low likelihood
+                cells += ["512.000", "512.000", "0.05"]
+            else:
+                cells += [f"{x:.3f}", f"{IMAGE_SIZE - y:.3f}", "0.99"]
+        lines.append(",".join(cells))
+    path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+
+
+FORMATS = ("long", "dltdv", "deeplabcut")
 
 
 def write_trials(
@@ -195,11 +251,20 @@ def write_trials(
     seed: int = 0,
     swim: SyntheticSwim | None = None,
     camera: Camera | None = None,
+    format: str = "long",
+    every_frame: bool = False,
 ) -> dict[str, Path]:
     """Write a complete synthetic data set into ``folder``: one trial per frequency (the
     speed grows with the frequency at a fixed stride, as the animals'), tracked every
-    ``step``-th frame of a ``fps`` video. Returns the paths of the trial sheet,
-    calibration and point map."""
+    ``step``-th frame of a ``fps`` video (video frames numbered from 1, frame v at time
+    (v - 1) / fps). ``format``: ``long`` (a long CSV of the tracked frames, bottom-left
+    origin), ``dltdv`` (an xypts file with a row per video frame, top-left origin, NaN in
+    the frames between the tracked ones unless ``every_frame``) or ``deeplabcut`` (one CSV
+    per view with every video frame, top-left origin, named in the sheet's top_tracks and
+    side_tracks). Top-left files need ``image_height`` = `IMAGE_SIZE`. Returns the paths of
+    the trial sheet, calibration and point map."""
+    if format not in FORMATS:
+        raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}.")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     swim = SyntheticSwim() if swim is None else swim
@@ -213,29 +278,45 @@ def write_trials(
         + _view_toml("side", camera.side, "side_distortion.csv"),
         encoding="utf-8",
     )
-    sheet = [
-        "video,kind,animal,start_frame,step_frame,end_frame,cycles,top,side,comments,tracks,fps"
-    ]
+    columns = "video,kind,animal,start_frame,step_frame,end_frame,cycles,top,side,comments,tracks"
+    per_view = format == "deeplabcut"
+    sheet = [columns + (",top_tracks,side_tracks,fps" if per_view else ",fps")]
     labels = None
     for number, f in enumerate(frequencies, start=1):
         stride = swim.speed_cm_per_s / swim.frequency  # cm per cycle, kept across trials
         trial = SyntheticSwim(**{**swim.__dict__, "frequency": f, "speed_cm_per_s": stride * f})
-        frames = np.arange(0, round(cycles / f * fps) + 1, step)
-        points = body_points(trial, frames / fps)
+        tracked = 1 + np.arange(0, round(cycles / f * fps) + 1, step)
+        video = np.arange(1, tracked[-1] + 1)
+        dense = per_view or every_frame
+        frames = video if dense else tracked
+        points = body_points(trial, (frames - 1) / fps)
         pixels = track_pixels(points, camera, noise_px, missing, rng)
         labels = {role: f"pt{k}" for k, role in enumerate(points, start=1)}
-        lines = ["frame,view,point,x,y"]
-        for view, tracks in pixels.items():
-            for role, px in tracks.items():
-                for frame, (x, y) in zip(frames, px, strict=True):
-                    cells = ("", "") if np.isnan(x) else (f"{x:.3f}", f"{y:.3f}")
-                    lines.append(f"{frame},{view},{labels[role]},{cells[0]},{cells[1]}")
-        (folder / f"trial{number}.csv").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        files = ""
+        if format == "long":
+            _write_long(folder / f"trial{number}.csv", frames, pixels, labels)
+            files = f"trial{number}.csv"
+        elif format == "dltdv":
+            if not dense:  # a row for every video frame, NaN between the tracked ones
+                rows = {}
+                for view, tracks in pixels.items():
+                    rows[view] = {}
+                    for role, px in tracks.items():
+                        full = np.full((video.size, 2), np.nan)
+                        full[tracked - 1] = px
+                        rows[view][role] = full
+                pixels = rows
+            _write_dltdv(folder / f"trial{number}_xypts.csv", pixels, labels)
+            files = f"trial{number}_xypts.csv"
+        else:
+            for view in ("top", "side"):
+                _write_deeplabcut(folder / f"trial{number}_{view}.csv", pixels[view], labels)
+            files = f",trial{number}_top.csv,trial{number}_side.csv"
         sheet.append(
-            f"{27000 + number},swim,1,{frames[0]},{step},{frames[-1]},{int(cycles)},OK,OK,"
-            f"synthetic {f:g} Hz,trial{number}.csv,{fps:g}"
+            f"{27000 + number},swim,1,{tracked[0]},{step},{tracked[-1]},{int(cycles)},OK,OK,"
+            f"synthetic {f:g} Hz,{files},{fps:g}"
         )
-    sheet.append("27999,fall-swim,2,,,,,,,not tracked,,")
+    sheet.append("27999,fall-swim,2,,,,,,,not tracked,," + (",," if per_view else ""))
     (folder / "trials.csv").write_text("\n".join(sheet) + "\n", encoding="utf-8")
     (folder / "point_map.csv").write_text(
         "label,role\n" + "".join(f"{label},{role}\n" for role, label in labels.items()),

@@ -16,6 +16,11 @@ from salamuscle.errors import InputError
 VIEWS = ("top", "side")
 
 
+class TrackingWarning(UserWarning):
+    """Something in the tracks the pipeline worked around (a trial trimmed at its edges, a
+    distortion table smaller than the image): the result stands, but look at the input."""
+
+
 @dataclass(frozen=True)
 class Tracks:
     """``frames`` (F,) the tracked frame numbers, increasing; ``labels`` the tracked points'

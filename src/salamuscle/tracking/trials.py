@@ -33,13 +33,15 @@ SHEET_COLUMNS = (
     "comments",
     "tracks",
 )
-OPTIONAL_COLUMNS = ("fps", "format")
+OPTIONAL_COLUMNS = ("fps", "format", "top_tracks", "side_tracks")
 
 
 @dataclass(frozen=True)
 class TrialEntry:
     """One row of the trial sheet. ``rejected`` holds the reason a trial is left out
-    (None when it is analysed); frames are video frame numbers, None where blank."""
+    (None when it is analysed); frames are video frame numbers, None where blank.
+    ``tracks`` is one file holding both views; ``top_tracks`` and ``side_tracks`` are one
+    file per view instead (DeepLabCut, say), None where the row does not give them."""
 
     video: str
     kind: str
@@ -55,6 +57,8 @@ class TrialEntry:
     fps: float | None
     format: str | None
     rejected: str | None
+    top_tracks: Path | None = None
+    side_tracks: Path | None = None
 
 
 def _int_cell(path, line, name, cell):
@@ -71,9 +75,11 @@ def _int_cell(path, line, name, cell):
 
 def read_trial_sheet(path: str | Path) -> list[TrialEntry]:
     """The trial sheet (CSV, columns as appendix A.1 plus ``tracks``, the tracks file
-    relative to the sheet, and optionally ``fps`` and ``format``). A trial is rejected, and
+    relative to the sheet, and optionally ``fps``, ``format``, and ``top_tracks`` and
+    ``side_tracks``, one file per view in place of ``tracks``). A trial is rejected, and
     kept with its reason, when its frames are blank, a view is not marked OK, or it has no
-    tracks file."""
+    tracks file; a row naming both ``tracks`` and a per-view file, or only one per-view
+    file, is refused."""
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -119,7 +125,20 @@ def read_trial_sheet(path: str | Path) -> list[TrialEntry]:
         elif cell["top"].upper() != "OK" or cell["side"].upper() != "OK":
             view = "top" if cell["top"].upper() != "OK" else "side"
             reason = f"{view} view marked {cell[view]!r}, not OK"
-        elif not cell["tracks"]:
+        per_view = {v: cell.get(f"{v}_tracks", "") for v in ("top", "side")}
+        if cell["tracks"] and any(per_view.values()):
+            raise InputError(
+                f"{path}, line {line}: give either tracks (one file with both views) or "
+                "top_tracks and side_tracks (one file per view), not both."
+            )
+        if any(per_view.values()) and not all(per_view.values()):
+            given = "top" if per_view["top"] else "side"
+            other = "side" if given == "top" else "top"
+            raise InputError(
+                f"{path}, line {line}: {given}_tracks names a file but {other}_tracks is "
+                "blank; one file per view needs both."
+            )
+        if reason is None and not cell["tracks"] and not all(per_view.values()):
             reason = "no tracks file"
         entries.append(
             TrialEntry(
@@ -137,6 +156,7 @@ def read_trial_sheet(path: str | Path) -> list[TrialEntry]:
                 fps,
                 cell.get("format") or None,
                 reason,
+                *(path.parent / per_view[v] if per_view[v] else None for v in ("top", "side")),
             )
         )
     if not entries:
@@ -156,10 +176,11 @@ class Correlation:
 
 @dataclass(frozen=True)
 class Summary:
-    """Medians and standard deviations over the trials, per joint (amplitudes (8,), lags
-    (7,)), at 1 Hz; the correlations with frequency (appendix A.5); the stride (L per
-    cycle); the amplitude ratio of the animal's segmentation to the robot's (the slopes of
-    amplitude against body position, thesis fig 3.22)."""
+    """Medians and standard deviations over the trials, per joint (amplitudes (8,), the
+    (max-min)/2 ones and the sine-fit ones, lags (7,)), at 1 Hz; the correlations with
+    frequency (appendix A.5); the stride (L per cycle); the amplitude ratio of the animal's
+    segmentation to the robot's (the slopes of amplitude against body position, thesis fig
+    3.22)."""
 
     amplitude_median: np.ndarray
     amplitude_sd: np.ndarray
@@ -170,13 +191,24 @@ class Summary:
     correlations: list[Correlation]
     segmentation_ratio: float
     n_trials: int
+    sinefit_amplitude_median: np.ndarray
+    sinefit_amplitude_sd: np.ndarray
 
-    def target(self, source: str) -> Target:
-        """The 1 Hz target the fitting reads (median, with the spreads)."""
+    def target(self, source: str, amplitude: str = "max") -> Target:
+        """The 1 Hz target the fitting reads (median, with the spreads); ``amplitude`` picks
+        the (max-min)/2 amplitudes (``"max"``, the thesis' choice) or the sine-fit ones
+        (``"sinefit"``), as `salamuscle.target.thesis_target` does."""
+        rows = {
+            "max": (self.amplitude_median, self.amplitude_sd),
+            "sinefit": (self.sinefit_amplitude_median, self.sinefit_amplitude_sd),
+        }
+        if amplitude not in rows:
+            raise InputError(f"amplitude must be 'max' or 'sinefit', got {amplitude!r}.")
+        median, sd = rows[amplitude]
         return Target(
-            self.amplitude_median,
+            median,
             np.concatenate([[np.nan], self.lag_median]),
-            self.amplitude_sd,
+            sd,
             np.concatenate([[np.nan], self.lag_sd]),
             1.0,
             source,
@@ -192,6 +224,7 @@ def summarise(trials: list[TrialKinematics]) -> Summary:
     if not trials:
         raise InputError("no trial could be analysed; there is nothing to summarise.")
     amp = np.array([t.amplitude_rad for t in trials])
+    fitted = np.array([t.fit.amplitude for t in trials])
     lag = np.array([t.phase_lag_rad for t in trials])
     freq = np.array([t.frequency_hz for t in trials])
     speed = np.array([t.speed_l_per_s for t in trials])
@@ -227,4 +260,6 @@ def summarise(trials: list[TrialKinematics]) -> Summary:
         correlations=correlations,
         segmentation_ratio=float(ratio),
         n_trials=len(trials),
+        sinefit_amplitude_median=np.median(fitted, axis=0),
+        sinefit_amplitude_sd=np.std(fitted, axis=0, ddof=ddof),
     )
