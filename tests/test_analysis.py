@@ -2,13 +2,15 @@
 
 import math
 
+import fake
 import numpy as np
 import pytest
 
 from salamuscle import analysis, morphology
 from salamuscle.errors import InputError
-from salamuscle.simulate import JointWave, Trajectory, simulate
+from salamuscle.simulate import simulate
 from salamuscle.target import Target, thesis_target
+from salamuscle.wave import JointWave
 
 
 def test_sine_fit_recovers_amplitude_frequency_phase_and_offset():
@@ -106,27 +108,8 @@ def _synthetic_trajectory(robot, U=0.12, V=0.9, f=1.0, duration=10.0):
         )
     assert edges.size == n_points
     points = _lateral_wave(U, V, f, lambda s: 0.02 + 0.1 * s, edges, t)
-    T, nj = t.size, angles.shape[1]
-    empty = np.zeros((1, 0, robot.n_joints, 2))
     return (
-        Trajectory(
-            time=t,
-            head_pose=np.zeros((1, T, 3)),
-            head_velocity=np.zeros((1, T, 3)),
-            joint_angles=angles[None],
-            joint_velocities=np.zeros((1, T, nj)),
-            points=points[None],
-            activation=empty,
-            muscle_length=empty,
-            muscle_velocity=empty,
-            muscle_force=empty,
-            joint_torque=np.zeros((1, T, nj)),
-            energy_rate=empty,
-            energy=np.zeros((1, robot.n_joints, 2)),
-            ok=np.array([True]),
-            n_actuated=robot.n_joints,
-            dt=0.01,
-        ),
+        fake.trajectory(robot, t, angles[None], points[None], f),
         amp,
         lag,
         edges,
@@ -137,7 +120,7 @@ def test_analyse_recovers_speed_wave_speed_amplitudes_and_lateral_displacement()
     robot = morphology.preset("salamander", tail=False)
     U, V = 0.12, 0.9
     traj, amp, lag, edges = _synthetic_trajectory(robot, U, V)
-    result = analysis.analyse(traj, robot, 1.0)
+    result = analysis.analyse(traj)[0]
     bl = robot.reference_length
     assert (result.window_start_s, result.window_end_s) == pytest.approx((5.0, 10.0))
     np.testing.assert_allclose(result.amplitude_rad, amp, rtol=2e-3)
@@ -192,7 +175,7 @@ def test_prescribed_swimming_is_measured_as_prescribed():
     target = thesis_target()
     wave = JointWave(target.amplitude_rad, target.cumulative_phase_rad, 1.0)
     traj = simulate(robot, duration=7.0, mode="prescribed", wave=wave)
-    result = analysis.analyse(traj, robot, 1.0, target=target, transient=3.0)
+    result = analysis.analyse(traj, target=target, transient=3.0)[0]
     np.testing.assert_allclose(result.amplitude_rad, target.amplitude_rad, rtol=2e-3)
     np.testing.assert_allclose(result.phase_lag_rad, target.phase_lag_rad[1:], atol=1e-6)
     assert result.error < 2e-3
@@ -204,12 +187,12 @@ def test_analyse_refuses_a_bad_set_or_too_short_a_run():
     robot = morphology.preset("salamander", tail=False)
     traj, *_ = _synthetic_trajectory(robot, duration=3.0)
     with pytest.raises(InputError, match="less than one cycle"):
-        analysis.analyse(traj, robot, 1.0)
+        analysis.analyse(traj)
     with pytest.raises(InputError, match="outside"):
-        analysis.analyse(traj, robot, 1.0, transient=1.0, set_index=3)
+        analysis.analyse(traj, transient=1.0)[3]
     three = Target(np.ones(3), np.zeros(3), np.nan, np.nan)
     with pytest.raises(InputError, match="the target has 3 joints"):
-        analysis.analyse(traj, robot, 1.0, target=three, transient=1.0)
+        analysis.analyse(traj, target=three, transient=1.0)
 
 
 def test_a_trajectory_as_target_repeats_its_own_cycle():

@@ -1,20 +1,18 @@
-"""The command line, run as a user would: a real subprocess, exit codes, files written."""
+"""The command line: exit codes, messages, files written; `info` as a user runs it, in a
+real subprocess, the rest in-process (tests/clirun.py)."""
 
 import subprocess
 import sys
 
 import numpy as np
 import pytest
-
-
-def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "salamuscle", *args], capture_output=True, text=True, cwd=cwd
-    )
+from clirun import cli as run
 
 
 def test_info_prints_presets_and_tables():
-    result = run("info")
+    result = subprocess.run(
+        [sys.executable, "-m", "salamuscle", "info"], capture_output=True, text=True
+    )
     assert result.returncode == 0, result.stderr
     for text in ("salamander-shaped", "realistic-30", "0.462", "22.50", "0.902", "robot w = 0.63"):
         assert text in result.stdout

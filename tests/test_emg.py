@@ -47,11 +47,15 @@ def test_duty_cycles_interpolate_delvolve_at_the_joints():
 def test_left_fires_half_a_cycle_after_right_and_time_lag_shifts_everything():
     f = 0.8
     base = emg.ReconstructedEMG.for_robot(ROBOT, frequency=f)
-    lagged = emg.ReconstructedEMG.for_robot(ROBOT, frequency=f, time_lag=0.3)
     t = np.linspace(0, 5, 2001)
     u = base.at(t)
     np.testing.assert_allclose(base.at(t + 0.5 / f)[:, :, emg.LEFT], u[:, :, emg.RIGHT], atol=1e-9)
-    np.testing.assert_allclose(lagged.at(t + 0.3), u, atol=1e-9)
+    # Sampled with a lag, each burst starts 0.3 s later: right muscle 1 at 0.3 s, not 0.
+    lagged = base.sample(5.0, 0.0025, time_lag=0.3)
+    step = round(0.3 / 0.0025)
+    np.testing.assert_allclose(lagged.u[step:], base.sample(5.0, 0.0025).u[:-step], atol=1e-9)
+    first = np.flatnonzero(lagged.u[:, 0, emg.RIGHT] > 0)[0]
+    assert lagged.time[first - 1] == pytest.approx(0.3)
 
 
 def test_default_lag_is_one_cycle_per_body_length():
@@ -134,7 +138,6 @@ def test_recorded_emg_missing_time_column(tmp_path):
     ("options", "field"),
     [
         ({"frequency": 0.0}, "frequency"),
-        ({"time_lag": 1.0}, "time_lag"),
         ({"amplitude": 1.2}, "amplitude"),
     ],
 )

@@ -3,14 +3,17 @@
 import json
 import multiprocessing
 import os
+import re
 import signal
 import sqlite3
 import subprocess
 import sys
 import time
 
+import fake
 import numpy as np
 import pytest
+from clirun import cli as run
 
 from salamuscle import analysis, morphology
 from salamuscle.errors import InputError
@@ -20,7 +23,7 @@ from salamuscle.fitting.run import FitConfig, export_parameters, run_fit
 from salamuscle.fitting.spaces import load_space, space_from_toml, thesis_space
 from salamuscle.fitting.store import RunStore
 from salamuscle.parameter_file import read_parameters
-from salamuscle.simulate import DEFAULT_DT, Trajectory
+from salamuscle.simulate import DEFAULT_DT
 from salamuscle.target import thesis_target
 
 ROBOT = morphology.preset("salamander")
@@ -105,25 +108,7 @@ def _fake_trajectory(angles, ok):
     time = np.linspace(0, 6, t_count)
     points = np.zeros((p, t_count, n + 2 + 10, 2))
     points[..., 0] = -np.arange(n + 12) * 0.1 + 0.1 * time[None, :, None]  # 0.1 m/s forward
-    empty = np.zeros((p, 0, n, 2))
-    return Trajectory(
-        time,
-        np.zeros((p, t_count, 3)),
-        np.zeros((p, t_count, 3)),
-        angles,
-        np.zeros_like(angles),
-        points,
-        empty,
-        empty,
-        empty,
-        empty,
-        np.zeros_like(angles),
-        empty,
-        np.ones((p, n, 2)),
-        ok,
-        n,
-        0.01,
-    )
+    return fake.trajectory(ROBOT, time, angles, points, ok=ok)
 
 
 def test_fitness_is_one_over_the_thesis_error():
@@ -251,7 +236,7 @@ def _wait_for_iterations(store_path, name, count, proc, timeout=300):
     raise AssertionError("the run did not reach the iterations in time")
 
 
-@pytest.mark.parametrize("how", ["kill", "ctrl-c"])
+@pytest.mark.parametrize("how", ["kill", pytest.param("ctrl-c", marks=pytest.mark.slow)])
 def test_a_stopped_run_resumes_to_the_uninterrupted_result(tmp_path, how):
     store = tmp_path / "runs.sqlite"
     done = subprocess.run(_fit_cmd(store, "--name", "whole"), capture_output=True, text=True)
@@ -316,6 +301,7 @@ def test_a_file_that_is_not_a_store_is_refused(tmp_path):
         RunStore(bad)
 
 
+@pytest.mark.slow
 def test_dask_gives_the_local_result(tmp_path):
     from dask.distributed import Client, LocalCluster
 
@@ -366,47 +352,30 @@ def test_the_thesis_campaign_example_is_valid():
 
 def test_runs_commands_and_report(tmp_path):
     store = tmp_path / "runs.sqlite"
-    fit = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "salamuscle",
-            "fit",
-            "--store",
-            str(store),
-            "--name",
-            "r1",
-            "--population",
-            "8",
-            "--iterations",
-            "2",
-            "--duration",
-            "6",
-        ],
-        capture_output=True,
-        text=True,
-    )
+    fit = run(
+        "fit", "--store", store, "--name", "r1", "--population", "8", "--iterations", "2",
+        "--duration", "6",
+    )  # fmt: skip
     assert fit.returncode == 0, fit.stderr
+    # Piped output still shows progress: a line for the first and the last iteration.
+    assert "r1: iteration 1/2, best fitness" in fit.stdout
+    assert "r1: iteration 2/2, best fitness" in fit.stdout
 
     def cli(*args):
-        return subprocess.run(
-            [sys.executable, "-m", "salamuscle", *args, "--store", str(store)],
-            capture_output=True,
-            text=True,
-            cwd=tmp_path,
-        )
+        return run(*args, "--store", store, cwd=tmp_path)
 
     listed = cli("runs", "list")
     assert listed.returncode == 0 and "r1" in listed.stdout and "2/2" in listed.stdout
     shown = cli("runs", "show", "r1")
     assert shown.returncode == 0 and "F_max" in shown.stdout
+    assert "limits of the best set: " in shown.stdout
     exported = cli("runs", "export", "r1")
     assert exported.returncode == 0 and (tmp_path / "r1.toml").exists()
     again = cli("runs", "export", "r1")
     assert again.returncode == 2 and "exists" in again.stderr
     missing = cli("runs", "show", "nope")
     assert missing.returncode == 2 and "no run named 'nope'" in missing.stderr
-    reported = cli("report", "r1", "--out", str(tmp_path / "reports"))
+    reported = cli("report", "r1", "--out", tmp_path / "reports", "--no-animation")
     assert reported.returncode == 0, reported.stderr
     index = (tmp_path / "reports" / "index.html").read_text()
     assert 'href="r1/report.html"' in index
@@ -416,6 +385,16 @@ def test_runs_commands_and_report(tmp_path):
     assert "at the default step." in page  # the search's error beside the re-simulated one
     metrics = json.loads((tmp_path / "reports" / "r1" / "metrics.json").read_text())
     assert metrics["run"]["dt_s"] == DEFAULT_DT  # re-simulated at the default step
+    # The page's error at the default step is the one metrics.json holds.
+    found = re.search(r"in the search, ([0-9.e+-]+) at the default step", page)
+    assert float(found.group(1)) == pytest.approx(metrics["error"], rel=1e-3)
+    assert metrics["run"]["parameters"]["time_lag"] > 0  # the lag reached the swim
+    # An earlier report stays unless --overwrite.
+    again = cli("report", "r1", "--out", tmp_path / "reports", "--no-animation")
+    assert again.returncode == 2 and "already holds a report" in again.stderr
+    replaced = cli("report", "r1", "--out", tmp_path / "reports", "--overwrite")
+    assert (tmp_path / "reports" / "r1" / "animation.gif").exists()
+    assert replaced.returncode == 0, replaced.stderr
 
 
 @pytest.mark.parametrize(
@@ -426,14 +405,12 @@ def test_runs_commands_and_report(tmp_path):
         (["--space", "huge"], "unknown parameter space"),
         (["--resume", "ghost"], "no run store"),
         (["--topology", "star"], "topology"),
+        (["--optimizer", "cmaes", "--topology", "ring"], "--topology is a PSO setting"),
+        (["--limit-penalty", "-1"], "limit_penalty must be >= 0"),
     ],
 )
 def test_fit_refuses_bad_input(tmp_path, args, message):
-    result = subprocess.run(
-        [sys.executable, "-m", "salamuscle", "fit", "--store", str(tmp_path / "s.sqlite"), *args],
-        capture_output=True,
-        text=True,
-    )
+    result = run("fit", "--store", tmp_path / "s.sqlite", *args)
     assert result.returncode == 2, result.stderr
     assert message in result.stderr
     assert "Traceback" not in result.stderr

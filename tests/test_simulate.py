@@ -21,6 +21,7 @@ def full_box(n_sets, rng):
     )
 
 
+@pytest.mark.slow
 def test_hundreds_of_random_full_box_sets_stay_finite_for_10_s():
     traj = simulate(
         ROBOT,

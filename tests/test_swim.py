@@ -9,9 +9,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from clirun import cli as run
 
+import salamuscle
 from salamuscle import morphology
 from salamuscle.errors import InputError
+from salamuscle.parameter_file import read_parameters
 from salamuscle.swim import prepare_swim
 from salamuscle.target import thesis_target
 
@@ -31,16 +34,16 @@ METRIC_KEYS = (
 )
 
 
-def run(*args, cwd=None):
-    return subprocess.run(
-        [sys.executable, "-m", "salamuscle", *args], capture_output=True, text=True, cwd=cwd
-    )
-
-
 @pytest.fixture(scope="module")
 def swim_dir(tmp_path_factory):
+    """The main job as a user runs it, in a real subprocess; the other commands below run
+    in-process (tests/clirun.py)."""
     out = tmp_path_factory.mktemp("swim") / "result"
-    result = run("swim", "--duration", "6", "--out", str(out))
+    result = subprocess.run(
+        [sys.executable, "-m", "salamuscle", "swim", "--duration", "6", "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert result.returncode == 0, result.stderr
     assert "speed U BL/s" in result.stdout and "tail tip" in result.stdout
     return out
@@ -78,7 +81,13 @@ def test_metrics_json_holds_the_promised_keys_consistently(swim_dir):
         metrics["speed_bl_per_s"] / metrics["wave_speed_bl_per_s"]
     )
     assert 0 < metrics["froude_efficiency"] < 1
-    assert metrics["run"]["parameters"]["f_max"] == [30.0] * 8
+    # The main job swims the packaged fit, and says so.
+    fitted = read_parameters(
+        Path(salamuscle.__file__).parent / "reference/data/fitted_salamander_1hz.toml", 8
+    )
+    assert metrics["run"]["parameters"]["source"] == "fitted"
+    assert metrics["run"]["parameters"]["f_max"] == fitted.f_max[0].tolist()
+    assert metrics["limit_warnings"] == [] and min(min(metrics["shortest_muscle_length_m"])) > 0
     # The amplitudes in the JSON are those of the angles in the time series.
     data = np.genfromtxt(swim_dir / "timeseries.csv", delimiter=",", names=True)
     window = data["time_s"] >= 5.0 - 1e-9
@@ -135,6 +144,9 @@ def _params(n=8, extra="", drop=None):
         ([], _params(drop="time_lag"), "missing key 'time_lag'"),
         ([], _params(n=7), "needs 8 values"),
         ([], _params(extra="[table\n"), "not valid TOML"),
+        (["--params", "best"], None, "a parameter file (.toml) or a named set"),
+        (["--robot", "lamprey", "--params", "fitted"], None, "was fitted for robot"),
+        ([], _params().replace("time_lag = 0.0", "time_lag = 1.5"), "time_lag must lie in"),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence_and_writes_nothing(tmp_path, args, params, message):
@@ -207,3 +219,45 @@ def test_report_renders_in_chromium_without_console_errors(swim_dir):
     assert "salamander" in title
     assert not page_errors
     assert not [m for m in messages if m[0] == "error"]
+
+
+def test_the_robot_test_muscles_are_one_option_away(tmp_path):
+    out = tmp_path / "robot-test"
+    result = run(
+        "swim", "--params", "robot-test", "--duration", "2", "--transient", "1",
+        "--no-animation", "--out", str(out),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "muscle parameters: robot-test" in result.stdout
+    parameters = json.loads((out / "metrics.json").read_text())["run"]["parameters"]
+    assert parameters["source"] == "robot-test" and parameters["f_max"] == [30.0] * 8
+
+
+def test_the_default_muscles_depend_on_the_robot_and_frequency():
+    salamander = morphology.preset("salamander")
+    assert prepare_swim(salamander).params_source == "fitted"
+    assert prepare_swim(salamander, frequency=0.5).params_source == "robot-test"
+    assert prepare_swim(salamander.without_tail()).params_source == "robot-test"
+    lamprey = prepare_swim(morphology.preset("lamprey"))
+    assert lamprey.params_source == "robot-test" and lamprey.params.f_max[0, 0] == 30.0
+
+
+def test_a_swim_that_meets_a_stop_says_so_everywhere(tmp_path):
+    """Nearly no moment arm (r = 1 mm) and long, strong muscles: the front joints fold to
+    their stops. The table, metrics.json and the report all say so."""
+    params = tmp_path / "floppy.toml"
+    params.write_text(
+        _params().replace("0.095", "0.001").replace("30.0", "200.0").replace("0.09,", "0.15,")
+        .replace("0.09]", "0.15]")
+    )  # fmt: skip
+    out = tmp_path / "floppy"
+    result = run(
+        "swim", "--params", str(params), "--duration", "6", "--transient", "2",
+        "--no-animation", "--out", str(out),
+    )  # fmt: skip
+    assert result.returncode == 0, result.stderr
+    assert "warning:" in result.stdout and "reached their mechanical stop" in result.stdout
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["stop_time_s"][0] > 0.1
+    assert any("mechanical stop" in note for note in metrics["limit_warnings"])
+    assert "Warning: " in (out / "report.html").read_text()

@@ -18,13 +18,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import OptimizeWarning, curve_fit
 
-from salamuscle import validation
+from salamuscle import protocol, validation
 from salamuscle.emg import LEFT
 from salamuscle.errors import InputError
 from salamuscle.morphology import Robot
 from salamuscle.target import Target
 
-DEFAULT_TRANSIENT = 5.0  # s; the thesis measures its error from 5 s on
+DEFAULT_TRANSIENT = protocol.TRANSIENT  # s; the thesis measures its error from 5 s on
 
 
 def analysis_window(time: np.ndarray, frequency: float, transient: float) -> np.ndarray:
@@ -58,6 +58,33 @@ def kinematic_error(
     desired = target.desired_angles(time, frequency)
     error = np.mean(np.abs(angles - desired) / target.amplitude_rad, axis=(-2, -1))
     return np.where(np.isfinite(error), error, np.inf)
+
+
+def trajectory_error(
+    trajectory,
+    target: Target,
+    transient: float = DEFAULT_TRANSIENT,
+    frequency: float | None = None,
+) -> np.ndarray:
+    """The fitting error (`kinematic_error`) of every set of ``trajectory`` over its
+    analysis window, (P,); infinite for a set that did not stay finite. The one place the
+    error of a simulated swim is computed: the fitting objective, `analyse` and so the
+    swim's metrics all call it. ``frequency`` (Hz) defaults to the trajectory's."""
+    f = swimming_frequency(trajectory, frequency)
+    window = analysis_window(trajectory.time, f, transient)
+    angles = trajectory.actuated_angles[:, window]
+    error = kinematic_error(angles, trajectory.time[window], target, f)
+    return np.where(trajectory.ok, error, np.inf)
+
+
+def swimming_frequency(trajectory, frequency: float | None = None) -> float:
+    """``frequency`` (Hz) if given, else the trajectory's own (its EMG's or joint wave's)."""
+    f = trajectory.frequency if frequency is None else frequency
+    if f is None:
+        raise InputError(
+            "this trajectory's stimulation has no frequency (a recorded EMG): give frequency=."
+        )
+    return float(validation.positive("frequency", f, " Hz"))
 
 
 @dataclass(frozen=True)
@@ -316,6 +343,37 @@ def lateral_point_indices(robot: Robot) -> np.ndarray:
     return np.concatenate([np.arange(robot.n_joints + 1), [n_points - 1]])
 
 
+def limit_warnings(stop_time_s: np.ndarray, shortest_muscle_length_m: np.ndarray) -> list[str]:
+    """One sentence per kind of limit a swim met: joints beyond their mechanical stop
+    (``stop_time_s`` per joint, the actuated joints first, then the tail's) and muscles
+    whose length reached zero or less (``shortest_muscle_length_m``, (n_actuated, 2); NaN
+    without muscles); empty when it met none."""
+    stop_time_s = np.asarray(stop_time_s, dtype=float)
+    shortest = np.asarray(shortest_muscle_length_m, dtype=float)
+    na = shortest.shape[0]
+
+    def joint(j: int) -> str:
+        return f"{j + 1}" if j < na else f"tail {j + 1 - na}"
+
+    notes = []
+    on_stop = np.flatnonzero(stop_time_s > 0)
+    if on_stop.size:
+        worst = int(on_stop[np.argmax(stop_time_s[on_stop])])
+        notes.append(
+            f"{on_stop.size} joint(s) reached their mechanical stop "
+            f"({', '.join(joint(j) for j in on_stop)}); joint {joint(worst)} spent "
+            f"{stop_time_s[worst]:.3g} s beyond it."
+        )
+    collapsed = np.argwhere(shortest <= 0.0)
+    if collapsed.size:
+        names = ", ".join(f"{('left', 'right')[s]} {j + 1}" for j, s in collapsed)
+        notes.append(
+            f"{len(collapsed)} muscle(s) reached a length of zero or less and went slack "
+            f"({names}): r tan(theta/2) exceeded the rest length d."
+        )
+    return notes
+
+
 @dataclass(frozen=True)
 class SwimAnalysis:
     """Swimming metrics of one parameter set over the analysis window; units in the names.
@@ -327,7 +385,10 @@ class SwimAnalysis:
     ``froude_efficiency`` (elongated-body theory), ``error`` (MODEL.md section 6, NaN
     without a target), per muscle (n, 2) ``working_zone`` min and max of l/l_opt
     (``l_over_l_opt_min``/``max``), per joint ``energy_j`` and ``mean_power_w`` (both
-    muscles), and the activation ``timing``.
+    muscles), and the activation ``timing``. Over the whole run, not only the window:
+    ``stop_time_s`` per joint (tail joints included) beyond its mechanical stop, and
+    ``shortest_muscle_length_m`` (n, 2), not positive where a muscle's geometry collapsed
+    (NaN without muscles).
     """
 
     window_start_s: float
@@ -350,7 +411,18 @@ class SwimAnalysis:
     energy_j: np.ndarray
     mean_power_w: np.ndarray
     direction: np.ndarray
+    stop_time_s: np.ndarray
+    shortest_muscle_length_m: np.ndarray
     timing: Timing | None = field(default=None, repr=False)
+
+    @property
+    def collapsed_muscles(self) -> np.ndarray:
+        """(n, 2) True where a muscle's length reached zero or below (it went slack)."""
+        return self.shortest_muscle_length_m <= 0.0
+
+    def limit_warnings(self) -> list[str]:
+        """`limit_warnings` of this swim."""
+        return limit_warnings(self.stop_time_s, self.shortest_muscle_length_m)
 
     def metrics(self) -> dict:
         """The JSON-ready summary (`metrics.json`): numbers and lists, NaN as null."""
@@ -358,55 +430,109 @@ class SwimAnalysis:
             "frequency_hz amplitude_rad amplitude_sinefit_rad phase_lag_rad "
             "phase_lag_cycles lateral_displacement_bl distance_bl speed_bl_per_s "
             "wave_speed_bl_per_s efficiency froude_efficiency error l_over_l_opt_min "
-            "l_over_l_opt_max energy_j mean_power_w"
+            "l_over_l_opt_max energy_j mean_power_w stop_time_s shortest_muscle_length_m"
         ).split()
         data = {"window_s": [self.window_start_s, self.window_end_s], "n_cycles": self.n_cycles}
-        data |= {name: _json_ready(getattr(self, name)) for name in names}
+        data |= {name: json_ready(getattr(self, name)) for name in names}
+        data["limit_warnings"] = self.limit_warnings()
         if self.timing is not None:
-            data["activation_onset_after_longest_cycles"] = _json_ready(self.timing.onset_phase)
-            data["activation_offset_after_longest_cycles"] = _json_ready(self.timing.offset_phase)
+            data["activation_onset_after_longest_cycles"] = json_ready(self.timing.onset_phase)
+            data["activation_offset_after_longest_cycles"] = json_ready(self.timing.offset_phase)
         return data
 
 
-def _json_ready(value):
+def json_ready(value):
     """Nested lists of floats with None where a value is not finite."""
     arr = np.asarray(value, dtype=float)
     if arr.ndim == 0:
         return float(arr) if np.isfinite(arr) else None
-    return [_json_ready(v) for v in arr]
+    return [json_ready(v) for v in arr]
+
+
+@dataclass(frozen=True)
+class BatchAnalysis:
+    """The analysis of every set of a trajectory: ``analyses[i]`` is set i's
+    `SwimAnalysis`, None where the set did not stay finite."""
+
+    analyses: tuple[SwimAnalysis | None, ...]
+
+    def __len__(self) -> int:
+        return len(self.analyses)
+
+    def __getitem__(self, set_index: int) -> SwimAnalysis:
+        n = len(self.analyses)
+        if not -n <= set_index < n:
+            raise InputError(f"set {set_index} is outside the {n} sets (0..{n - 1}).")
+        found = self.analyses[set_index]
+        if found is None:
+            raise InputError(f"set {set_index} did not stay finite; there is nothing to analyse.")
+        return found
+
+    def table(self):
+        """One row per set (`pandas.DataFrame`): whether it stayed finite, the error, U, V,
+        U/V, Froude efficiency, distance, the longest time a joint spent on its stop, the
+        shortest muscle length, and the amplitudes and lags per joint."""
+        import pandas as pd
+
+        rows = []
+        for a in self.analyses:
+            row: dict = {"ok": a is not None}
+            if a is not None:
+                row |= {
+                    "error": a.error,
+                    "speed_bl_per_s": a.speed_bl_per_s,
+                    "wave_speed_bl_per_s": a.wave_speed_bl_per_s,
+                    "efficiency": a.efficiency,
+                    "froude_efficiency": a.froude_efficiency,
+                    "distance_bl": a.distance_bl,
+                    "max_stop_time_s": float(a.stop_time_s.max(initial=0.0)),
+                    "shortest_muscle_length_m": float(np.min(a.shortest_muscle_length_m)),
+                }
+                row |= {f"amplitude_{j + 1}_rad": v for j, v in enumerate(a.amplitude_rad)}
+                row |= {f"phase_lag_{j + 2}_rad": v for j, v in enumerate(a.phase_lag_rad)}
+            rows.append(row)
+        frame = pd.DataFrame(rows)
+        frame.index.name = "set"
+        return frame
 
 
 def analyse(
     trajectory,
-    robot: Robot,
-    frequency: float,
     *,
-    l_opt: np.ndarray | None = None,
     target: Target | None = None,
-    stimulation: np.ndarray | None = None,
     transient: float = DEFAULT_TRANSIENT,
-    set_index: int = 0,
-) -> SwimAnalysis:
-    """Analyse set ``set_index`` of ``trajectory`` (a `salamuscle.simulate.Trajectory`) of
-    ``robot`` swimming at ``frequency`` (Hz). ``l_opt`` (n_actuated,) m gives the working
-    zones; ``target`` the error; ``stimulation`` (T, n, 2), sampled at the recorded
-    instants, the activation timing (without it, the recorded activation stands in)."""
-    if not 0 <= set_index < trajectory.joint_angles.shape[0]:
-        raise InputError(
-            f"set_index {set_index} is outside the {trajectory.joint_angles.shape[0]} sets."
+    frequency: float | None = None,
+) -> BatchAnalysis:
+    """Analyse every set of ``trajectory`` (a `salamuscle.Trajectory`): its robot, muscle
+    parameters and the stimulation that drove it come with it; ``target`` gives the error
+    (`trajectory_error`); ``frequency`` (Hz) is needed only where the trajectory has none
+    (a recorded EMG)."""
+    f = swimming_frequency(trajectory, frequency)
+    error = (
+        np.full(trajectory.n_sets, math.nan)
+        if target is None
+        else trajectory_error(trajectory, target, transient, f)
+    )
+    return BatchAnalysis(
+        tuple(
+            _analyse_set(trajectory, p, f, float(error[p]), transient) if trajectory.ok[p] else None
+            for p in range(trajectory.n_sets)
         )
-    if not trajectory.ok[set_index]:
-        raise InputError(f"set {set_index} did not stay finite; there is nothing to analyse.")
+    )
+
+
+def _analyse_set(trajectory, p: int, frequency: float, error: float, transient: float):
     window = analysis_window(trajectory.time, frequency, transient)
     time = trajectory.time[window]
+    robot = trajectory.robot
     na = robot.n_joints
     bl = robot.reference_length
-    angles = trajectory.joint_angles[set_index, window, :na]
+    angles = trajectory.joint_angles[p, window, :na]
     amplitude = 0.5 * (angles.max(axis=0) - angles.min(axis=0))
     fit = sine_fit(time, angles)
     lags = phase_lags(fit.phase)
 
-    frame, direction = swimming_frame(trajectory.points[set_index, window])
+    frame, direction = swimming_frame(trajectory.points[p, window])
     duration = time[-1] - time[0]
     centroid_x = frame[:, :, 0].mean(axis=1)
     distance = centroid_x[-1] - centroid_x[0]
@@ -414,27 +540,21 @@ def analyse(
     wave = wave_speed(robot.joint_positions_bl, lags, frequency)
     froude = froude_efficiency(time, frame[:, -1], frame[:, -2], speed)
     lateral = lateral_displacement(frame[:, lateral_point_indices(robot)]) / bl
-    error = math.nan
-    if target is not None:
-        error = float(kinematic_error(angles[None], time, target, frequency)[0])
 
-    muscles = trajectory.muscle_length.shape[1] > 0
-    nan_muscle = np.full((na, 2), np.nan)
-    lo = hi = nan_muscle
+    lo = hi = shortest = np.full((na, 2), np.nan)
     energy = power = np.full(na, np.nan)
     timing = None
-    if muscles:
-        length = trajectory.muscle_length[set_index, window]
-        if l_opt is not None:
-            norm = length / np.asarray(l_opt, dtype=float)[None, :, None]
-            lo, hi = norm.min(axis=0), norm.max(axis=0)
-        rate = trajectory.energy_rate[set_index, window].sum(axis=2)
+    if trajectory.inputs.mode == "muscle":
+        shortest = trajectory.shortest_muscle_length[p]
+    if trajectory.muscle_length.shape[1] == trajectory.time.size:
+        length = trajectory.muscle_length[p, window]
+        norm = length / trajectory.params.l_opt[p][:, None]
+        lo, hi = norm.min(axis=0), norm.max(axis=0)
+        rate = trajectory.energy_rate[p, window].sum(axis=2)
         energy = np.trapezoid(rate, time, axis=0)
         power = energy / duration
-        drive = trajectory.activation[set_index, window] if stimulation is None else stimulation
-        if drive.shape[0] != time.size:
-            drive = drive[window]
-        timing = activation_timing(time, length, drive, frequency)
+        if trajectory.inputs.mode == "muscle":
+            timing = activation_timing(time, length, trajectory.stimulation[p, window], frequency)
     return SwimAnalysis(
         window_start_s=float(time[0]),
         window_end_s=float(time[-1]),
@@ -456,5 +576,7 @@ def analyse(
         energy_j=energy,
         mean_power_w=power,
         direction=direction,
+        stop_time_s=trajectory.stop_time[p].copy(),
+        shortest_muscle_length_m=shortest,
         timing=timing,
     )

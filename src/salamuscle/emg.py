@@ -7,8 +7,13 @@ frequencies in Hz, positions along the body in BL from the snout tip, phases in 
 Reconstruction: each muscle fires one half-sine burst per cycle, of amplitude 0.8, lasting
 the duty cycle found at its joint's position (Delvolve's three tables averaged per position,
 linearly interpolated, held constant beyond the measured range). A burst starts at the
-rostrocaudal phase lag of its position relative to the first joint, plus a global time lag;
-the left side fires half a cycle after the right.
+rostrocaudal phase lag of its position relative to the first joint; the left side fires
+half a cycle after the right.
+
+The global time lag of a fit (`salamuscle.MuscleParameters.time_lag`) belongs to the
+parameter set, not to the stimulation: the engine delays whatever stimulation drives the
+muscles by each set's lag, u_applied(t) = u(t - time_lag), and records what it applied
+(`salamuscle.Trajectory.stimulation`). There is no other place a lag is applied.
 """
 
 from __future__ import annotations
@@ -53,6 +58,19 @@ def _bursts(time, frequency, onsets, duty, amplitude):
                     time[k], frequency, onsets[j, side], duty[j], amplitude
                 )
     return out
+
+
+def check_time_lag(time_lag: float, frequency: float) -> float:
+    """``time_lag`` (s) of a parameter set swimming at ``frequency`` (Hz), refused outside
+    [0, 1/frequency): the thesis' TimeLag is a shift within one cycle (MODEL.md 6)."""
+    period = 1.0 / float(validation.positive("frequency", frequency, " Hz"))
+    lag = float(validation.finite("time_lag", time_lag, " s"))
+    if not 0.0 <= lag < period:
+        raise InputError(
+            f"time_lag must lie in [0, {period:g}) s (one period at {frequency:g} Hz), "
+            f"got {lag:g} s."
+        )
+    return lag
 
 
 @dataclass(frozen=True)
@@ -134,16 +152,13 @@ def duty_cycle_profile_from_csv(path: str | Path) -> BodyProfile:
 
 @dataclass(frozen=True)
 class ReconstructedEMG:
-    """Half-sine EMG bursts for muscles at ``joint_positions_bl``, built from profiles.
-
-    ``time_lag`` (s, in [0, 1/frequency)) delays every channel; ``left_lag_cycles`` is the
-    delay of each left muscle behind its right partner.
-    """
+    """Half-sine EMG bursts for muscles at ``joint_positions_bl``, built from profiles, at
+    ``frequency`` (Hz); periodic, so defined at any time, negative ones included.
+    ``left_lag_cycles`` is the delay of each left muscle behind its right partner."""
 
     joint_positions_bl: np.ndarray
     frequency: float = 1.0
     amplitude: float = BURST_AMPLITUDE
-    time_lag: float = 0.0
     duty_cycle: BodyProfile = field(default_factory=duty_cycle_profile)
     phase_lag: BodyProfile = field(default_factory=default_phase_lag_profile)
     left_lag_cycles: float = LEFT_LAG_CYCLES
@@ -155,12 +170,6 @@ class ReconstructedEMG:
         object.__setattr__(self, "joint_positions_bl", pos)
         validation.positive("frequency", self.frequency, " Hz")
         validation.in_closed("EMG amplitude", self.amplitude, 0.0, 1.0)
-        period = 1.0 / self.frequency
-        if not 0.0 <= self.time_lag < period:
-            raise InputError(
-                f"time_lag must lie in [0, {period:g}) s (one period at {self.frequency:g} Hz), "
-                f"got {self.time_lag:g} s."
-            )
         validation.in_open("duty cycle", self.duty_cycles, 0.0, 1.0)
         validation.finite("left_lag_cycles", self.left_lag_cycles, " cycles")
 
@@ -182,7 +191,7 @@ class ReconstructedEMG:
     def onset_cycles(self) -> np.ndarray:
         """Burst onset of each muscle in cycles, (n_joints, 2) with columns left, right."""
         lag = self.phase_lag.at(self.joint_positions_bl)
-        right = lag - lag[0] + self.frequency * self.time_lag
+        right = lag - lag[0]
         return np.stack([right + self.left_lag_cycles, right], axis=1)
 
     def at(self, time: ArrayLike) -> np.ndarray:
@@ -190,9 +199,12 @@ class ReconstructedEMG:
         t = np.atleast_1d(validation.finite("time", time, " s"))
         return _bursts(t, self.frequency, self.onset_cycles, self.duty_cycles, self.amplitude)
 
-    def sample(self, duration: float, dt: float) -> Stimulation:
-        """Stimulation on the grid 0, dt, ..., up to ``duration`` (s) inclusive."""
-        return Stimulation(*_grid_and(self.at, duration, dt))
+    def sample(self, duration: float, dt: float, time_lag: float = 0.0) -> Stimulation:
+        """Stimulation on the grid 0, dt, ..., up to ``duration`` (s) inclusive; with a
+        ``time_lag`` (s), as the engine applies it to a parameter set of that lag:
+        u(t - time_lag)."""
+        lag = float(validation.at_least("time_lag", time_lag, 0.0, " s"))
+        return Stimulation(*_grid_and(lambda t: self.at(t - lag), duration, dt))
 
 
 def _grid_and(sampler, duration: float, dt: float):

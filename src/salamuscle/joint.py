@@ -26,44 +26,46 @@ from numpy.typing import ArrayLike
 from salamuscle import validation
 from salamuscle.errors import InputError
 from salamuscle.muscle import V_MAX_PER_L_OPT, W_ANIMAL, muscle_force_kernel
+from salamuscle.vecmath import ERROR_MODEL, FASTMATH
 
 ANGLE_RATIO = 0.32  # joint amplitude, real 16-vertebra over robot segmentation (thesis fig 3.22)
 LENGTH_RATIO = 4.5 / 16.0  # segment length, real over robot, over the reference length
 REAL_ANGLE_RANGE = (0.03, 0.19)  # rad, joint angles of the real segmentation (thesis 3.3.1)
 
 
-def _muscle_length_left(theta, d, r):
-    return d - r * math.tan(0.5 * theta)
+# The geometry is written once, in the half-angle tangent t = tan(theta/2): the engine has
+# it from the joint rotation's sine and cosine without a tangent call. The Python functions
+# take scalars (the compiled kernels) and numpy arrays (the public functions) alike.
+def _muscle_lengths(tan_half, d, r):
+    # The left muscle is on the inner side of a bend to the left (theta > 0).
+    return d - r * tan_half, d + r * tan_half
 
 
-def _muscle_length_right(theta, d, r):
-    return d + r * math.tan(0.5 * theta)
-
-
-def _shortening_velocity_left(theta, theta_dot, r):
-    # d/dt of -(l_left) = r/2 sec^2(theta/2) theta_dot.
-    c = math.cos(0.5 * theta)
-    return 0.5 * r * theta_dot / (c * c)
+def _length_rate(tan_half, r):
+    # dl_right/dtheta = -dl_left/dtheta = r/2 sec^2(theta/2) (m/rad), sec^2 = 1 + t^2.
+    return 0.5 * r * (1.0 + tan_half * tan_half)
 
 
 def _joint_torque(f_left, f_right, r):
     return 0.5 * r * (f_left - f_right)
 
 
-muscle_length_left_kernel = njit(cache=True)(_muscle_length_left)
-muscle_length_right_kernel = njit(cache=True)(_muscle_length_right)
-shortening_velocity_left_kernel = njit(cache=True)(_shortening_velocity_left)
-joint_torque_kernel = njit(cache=True)(_joint_torque)
+_KERNEL = {"cache": True, "fastmath": FASTMATH, "error_model": ERROR_MODEL, "inline": "always"}
+# Lengths (m) of the left and right muscle from tan(theta/2), the rest length d and the
+# joint width r (m).
+muscle_lengths_kernel = njit(**_KERNEL)(_muscle_lengths)
+# The left muscle's shortening velocity per joint velocity (m/rad), the right's is minus it.
+length_rate_kernel = njit(**_KERNEL)(_length_rate)
+# tau = (F_left - F_right) r/2 (N*m).
+joint_torque_kernel = njit(**_KERNEL)(_joint_torque)
 
 
 def _muscle_joint_torque(theta, theta_dot, a_left, a_right, f_max, l_opt, r, d, w, v_rel):
-    v_left = shortening_velocity_left_kernel(theta, theta_dot, r)
-    f_left = muscle_force_kernel(
-        a_left, muscle_length_left_kernel(theta, d, r), v_left, f_max, l_opt, w, v_rel
-    )
-    f_right = muscle_force_kernel(
-        a_right, muscle_length_right_kernel(theta, d, r), -v_left, f_max, l_opt, w, v_rel
-    )
+    tan_half = math.tan(0.5 * theta)
+    l_left, l_right = muscle_lengths_kernel(tan_half, d, r)
+    v_left = length_rate_kernel(tan_half, r) * theta_dot
+    f_left = muscle_force_kernel(a_left, l_left, v_left, f_max, l_opt, w, v_rel)
+    f_right = muscle_force_kernel(a_right, l_right, -v_left, f_max, l_opt, w, v_rel)
     return joint_torque_kernel(f_left, f_right, r)
 
 
@@ -83,8 +85,7 @@ def muscle_lengths(theta: ArrayLike, d: ArrayLike, r: ArrayLike) -> tuple[np.nda
     theta = _angle(theta)
     d = validation.positive("d", d, " m")
     r = validation.at_least("r", r, 0.0, " m")
-    t = r * np.tan(0.5 * theta)
-    return d - t, d + t
+    return _muscle_lengths(np.tan(0.5 * theta), d, r)
 
 
 def muscle_velocities(
@@ -98,7 +99,7 @@ def muscle_velocities(
     theta = _angle(theta)
     theta_dot = validation.finite("joint angular velocity", theta_dot, " rad/s")
     r = validation.at_least("r", r, 0.0, " m")
-    v_left = 0.5 * r * theta_dot / np.cos(0.5 * theta) ** 2
+    v_left = _length_rate(np.tan(0.5 * theta), r) * theta_dot
     return v_left, -v_left
 
 
@@ -113,10 +114,8 @@ def finite_difference_velocity(l_previous: ArrayLike, l: ArrayLike, dt: float) -
 def joint_torque(f_left: ArrayLike, f_right: ArrayLike, r: ArrayLike) -> np.ndarray:
     """Joint torque tau = (F_left - F_right) r/2 (N*m, > 0 bends the joint to the left)."""
     r = validation.at_least("r", r, 0.0, " m")
-    return (
-        0.5
-        * r
-        * (validation.finite("f_left", f_left, " N") - validation.finite("f_right", f_right, " N"))
+    return _joint_torque(
+        validation.finite("f_left", f_left, " N"), validation.finite("f_right", f_right, " N"), r
     )
 
 

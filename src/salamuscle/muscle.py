@@ -97,22 +97,40 @@ force_length_log_slope_kernel = njit(**_KERNEL)(_force_length_log_slope)
 force_velocity_slope_kernel = njit(**_KERNEL)(_force_velocity_slope)
 
 
-def _contractile_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
-    return (
-        f_max
-        * a
-        * force_length_kernel(l, l_opt, w)
-        * force_velocity_kernel(v, v_max_per_l_opt * l_opt)
+def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
+    # A muscle whose geometric length is not positive (a joint bent so far that
+    # r tan(theta/2) >= d) has no fibres left to act: it is slack, with no force, stiffness
+    # or damping. The formulas alone would go on with f_l of a negative length (3e-6 at
+    # l = 0 for the robot's w).
+    present = 1.0 if l > 0.0 else 0.0
+    v_max = v_max_per_l_opt * l_opt
+    fl = force_length_kernel(l, l_opt, w)
+    fv = force_velocity_kernel(v, v_max)
+    f_ce = present * f_max * a * fl * fv
+    f_pe = passive_force_kernel(l, f_max, l_opt, w)  # zero below l_opt > 0 already
+    # f_l' = f_l (ln f_l)': one exponential per muscle and step.
+    dfdl = f_ce * force_length_log_slope_kernel(l, l_opt, w) + passive_force_slope_kernel(
+        l, f_max, l_opt, w
     )
+    dfdv = present * f_max * a * fl * force_velocity_slope_kernel(v, v_max)
+    return f_ce, f_pe, dfdl, dfdv
+
+
+# (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle, for the engine's implicit
+# step and the robot's controller alike.
+muscle_state_kernel = njit(**_KERNEL)(_muscle_state)
+
+
+def _contractile_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
+    return muscle_state_kernel(a, l, v, f_max, l_opt, w, v_max_per_l_opt)[0]
 
 
 contractile_force_kernel = njit(**_KERNEL)(_contractile_force)
 
 
 def _muscle_force(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
-    return contractile_force_kernel(a, l, v, f_max, l_opt, w, v_max_per_l_opt) + (
-        passive_force_kernel(l, f_max, l_opt, w)
-    )
+    f_ce, f_pe, _, _ = muscle_state_kernel(a, l, v, f_max, l_opt, w, v_max_per_l_opt)
+    return f_ce + f_pe
 
 
 muscle_force_kernel = njit(**_KERNEL)(_muscle_force)
@@ -181,7 +199,8 @@ def contractile_force(
     w: ArrayLike = W_ANIMAL,
     v_max_per_l_opt: ArrayLike = V_MAX_PER_L_OPT,
 ):
-    """Contractile element force F_ce = F_max a f_l(l) f_v(v), v_max = v_max_per_l_opt*l_opt (N)."""
+    """Contractile element force F_ce = F_max a f_l(l) f_v(v), v_max = v_max_per_l_opt*l_opt (N);
+    zero for a length l <= 0 (the muscle is slack)."""
     args = _checked(a, l, v, f_max, l_opt, w, v_max_per_l_opt)
     return _contractile_force_ufunc(*args)
 
@@ -195,7 +214,8 @@ def muscle_force(
     w: ArrayLike = W_ANIMAL,
     v_max_per_l_opt: ArrayLike = V_MAX_PER_L_OPT,
 ):
-    """Total muscle force F = F_ce + F_pe (N), >= 0 for activations in [0, 1]."""
+    """Total muscle force F = F_ce + F_pe (N), >= 0 for activations in [0, 1]; zero for a
+    length l <= 0 (the muscle is slack)."""
     args = _checked(a, l, v, f_max, l_opt, w, v_max_per_l_opt)
     return _muscle_force_ufunc(*args)
 

@@ -5,19 +5,100 @@
     r = [0.095, ...]            # m, the joint width the muscles act across
     time_lag = 0.0              # s, global delay of the stimulation
 
-`salamuscle swim --params FILE` reads it; fitting runs export the same format.
+`salamuscle swim --params FILE` reads it; fitting runs export the same format. Named sets
+ship with the package (`NAMED_SETS`): ``fitted``, a fit of the salamander robot with its
+tail to the thesis' target at 1 Hz (docs/fitting.md says how it was made and how to make
+it again), and ``robot-test``, the thesis' robot-test muscles (chapter 5).
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
-from salamuscle import tomlfile
+from salamuscle import morphology, tomlfile
+from salamuscle.errors import InputError
+from salamuscle.morphology import Robot
 from salamuscle.simulate import MuscleParameters
 
 KEYS = {"f_max", "l_opt", "r", "time_lag"}
+
+
+@dataclass(frozen=True)
+class NamedSet:
+    """A parameter set that ships with the package: made for the robot preset ``robot``
+    (with its tail or not) at ``frequency`` Hz (None: for any robot and frequency), read
+    from the packaged TOML ``file`` (None: the same values on every joint)."""
+
+    name: str
+    description: str
+    robot: str | None = None
+    tail: bool = True
+    frequency: float | None = None
+    file: str | None = None
+
+    def fits(self, robot: Robot, frequency: float) -> bool:
+        """Whether this set was made for ``robot`` swimming at ``frequency`` Hz."""
+        if self.robot is None:
+            return True
+        return robot == morphology.preset(self.robot, self.tail) and frequency == self.frequency
+
+    def parameters(self, robot: Robot) -> MuscleParameters:
+        if self.file is None:
+            return MuscleParameters.uniform(robot.n_joints)
+        if self.robot is not None and robot != morphology.preset(self.robot, self.tail):
+            raise InputError(
+                f"the parameter set {self.name!r} was fitted for robot {self.robot!r}"
+                f"{'' if self.tail else ' without tail'}, not {robot.name!r}; give --params "
+                "robot-test or a file."
+            )
+        resource = resources.files("salamuscle.reference").joinpath("data", self.file)
+        with resources.as_file(resource) as path:
+            return read_parameters(path, robot.n_joints)
+
+
+NAMED_SETS = {
+    s.name: s
+    for s in (
+        NamedSet(
+            "fitted",
+            "CMA-ES fit (200 x 200) of the salamander robot with its tail to thesis table 2.1 "
+            "at 1 Hz, searched at the default step",
+            robot="salamander",
+            tail=True,
+            frequency=1.0,
+            file="fitted_salamander_1hz.toml",
+        ),
+        NamedSet(
+            "robot-test",
+            "the thesis' robot-test muscles (chapter 5): F_max 30 N, l_opt 0.090 m, "
+            "r 0.095 m on every joint, no time lag",
+        ),
+    )
+}
+
+
+def default_set(robot: Robot, frequency: float) -> NamedSet:
+    """The set a swim takes when given none: ``fitted`` where it was made for this robot
+    and frequency, else ``robot-test``."""
+    fitted = NAMED_SETS["fitted"]
+    return fitted if fitted.fits(robot, frequency) else NAMED_SETS["robot-test"]
+
+
+def load_parameters(spec: str | Path, robot: Robot) -> tuple[MuscleParameters, str]:
+    """A named set (`NAMED_SETS`) or a parameter TOML file for ``robot``, and a label that
+    says which (the name, or the file's path)."""
+    if str(spec) in NAMED_SETS:
+        return NAMED_SETS[str(spec)].parameters(robot), str(spec)
+    if not str(spec).endswith(".toml"):
+        raise InputError(
+            f"--params takes a parameter file (.toml) or a named set "
+            f"({', '.join(NAMED_SETS)}), got {str(spec)!r}."
+        )
+    return read_parameters(spec, robot.n_joints), str(spec)
 
 
 def read_parameters(path: str | Path, n_joints: int) -> MuscleParameters:

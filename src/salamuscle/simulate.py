@@ -7,7 +7,7 @@ into the flat arrays the compiled engine takes, and unpacks what it records.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -17,10 +17,11 @@ from salamuscle.emg import ReconstructedEMG, RecordedEMG, Stimulation
 from salamuscle.energy import MODELS, SLOW_FIBRE_FRACTION
 from salamuscle.engine import batch, dynamics, forces
 from salamuscle.errors import InputError
-from salamuscle.joint import rescaled_w
+from salamuscle.joint import muscle_lengths, rescaled_w
 from salamuscle.morphology import Robot
 from salamuscle.muscle import V_MAX_PER_L_OPT
 from salamuscle.water import Water, link_hydrodynamics, links
+from salamuscle.wave import JointWave
 
 DEFAULT_DT = 2e-3  # s; chosen from the convergence study in docs/engine.md
 DEFAULT_INTEGRATOR = "bdf2"
@@ -90,50 +91,76 @@ class MuscleParameters:
     def n_joints(self) -> int:
         return self.f_max.shape[1]
 
+    def select(self, sets: int | slice | ArrayLike) -> MuscleParameters:
+        """The sets at ``sets`` (an index, a slice or indices), still a batch."""
+        index = _set_index(sets, self.n_sets)
+        return MuscleParameters(
+            self.f_max[index], self.l_opt[index], self.r[index], self.time_lag[index]
+        )
+
+
+def _set_index(sets, n_sets: int) -> np.ndarray:
+    """Indices (1-D) of the sets a user selects, each checked against ``n_sets``."""
+    index = np.arange(n_sets)[sets] if isinstance(sets, slice) else np.atleast_1d(sets)
+    if index.dtype.kind not in "iu" or index.ndim != 1 or index.size == 0:
+        raise InputError(f"select sets by an index, a slice or indices, got {sets!r}.")
+    bad = (index < -n_sets) | (index >= n_sets)
+    if bad.any():
+        raise InputError(
+            f"set {int(index[bad][0])} is outside the {n_sets} sets (0..{n_sets - 1})."
+        )
+    return np.mod(index, n_sets)
+
 
 @dataclass(frozen=True)
-class JointWave:
-    """Joint angles theta_j(t) = A_j sin(2 pi f t - Phi_j): amplitudes (rad) and phases (rad),
-    shape (n_joints,) or (P, n_joints), and a frequency (Hz). Drives the prescribed and PD modes."""
+class SimulationInputs:
+    """What a `simulate` call was given, checked: a `Trajectory` carries it, so that what
+    made a trajectory travels with it (the arguments of `simulate`, same names)."""
 
-    amplitude: np.ndarray
-    phase: np.ndarray
-    frequency: float = 1.0
+    robot: Robot
+    params: MuscleParameters
+    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | None
+    mode: str
+    wave: JointWave | None
+    water: Water
+    duration: float
+    dt: float
+    integrator: str
+    w: float
+    velocity: str
+    activation: str
+    energy_model: str | None
+    joint_limits: JointLimits
 
-    def __post_init__(self) -> None:
-        amp = np.atleast_2d(validation.finite("wave amplitude", self.amplitude, " rad"))
-        phase = np.atleast_2d(validation.finite("wave phase", self.phase, " rad"))
-        amp, phase = np.broadcast_arrays(amp, phase)
-        validation.positive("wave frequency", self.frequency, " Hz")
-        object.__setattr__(self, "amplitude", amp.copy())
-        object.__setattr__(self, "phase", phase.copy())
-
-    @classmethod
-    def travelling(cls, amplitude: ArrayLike, lag_per_joint: float, frequency: float = 1.0):
-        """A wave whose phase grows by ``lag_per_joint`` rad from each joint to the next."""
-        amp = np.asarray(amplitude, dtype=float)
-        return cls(amp, lag_per_joint * np.arange(amp.shape[-1]), frequency)
-
-    def angles_and_rates(self, time: float) -> tuple[np.ndarray, np.ndarray]:
-        """theta_j (rad) and dtheta_j/dt (rad/s) at ``time`` (s), each (sets, n_joints)."""
-        arg = 2 * math.pi * self.frequency * time - self.phase
-        return self.amplitude * np.sin(arg), self.amplitude * 2 * math.pi * self.frequency * np.cos(
-            arg
-        )
+    @property
+    def frequency(self) -> float | None:
+        """The swimming frequency (Hz): the reconstructed EMG's, or the joint wave's in the
+        prescribed and PD modes; None for a recorded or sampled stimulation."""
+        if self.mode == "muscle" and isinstance(self.stimulation, ReconstructedEMG):
+            return float(self.stimulation.frequency)
+        if self.mode in ("prescribed", "pd") and self.wave is not None:
+            return float(self.wave.frequency)
+        return None
 
 
 @dataclass(frozen=True)
 class Trajectory:
-    """What a simulation recorded, P parameter sets at T instants.
+    """What a simulation recorded, P parameter sets at T instants, and what made it
+    (``inputs``: robot, parameters, stimulation, settings).
 
     Shapes: ``time`` (T,) s; ``head_pose`` (P, T, 3): snout-tip x, y (m) and heading (rad);
     ``head_velocity`` (P, T, 3): their rates in the world (m/s, m/s, rad/s);
     ``joint_angles``/``joint_velocities`` (P, T, n_joints_all) rad, rad/s, actuated joints first
     then tail joints; ``points`` (P, T, n_links + 1, 2) m, snout tip, joints, tail tip;
+    ``stimulation`` (the one that drove the muscles, each set's time lag applied),
     ``activation``, ``muscle_length`` (m), ``muscle_velocity`` (m/s, > 0 shortening),
-    ``muscle_force`` (N), ``energy_rate`` (W) (P, T, n_actuated, 2), side 0 left, 1 right;
-    ``joint_torque`` (P, T, n_joints_all) N*m; ``energy`` (P, n_actuated, 2) J over the run;
-    ``ok`` (P,) False where a set's state stopped being finite.
+    ``muscle_force`` (N), ``energy_rate`` (W) (P, T, n_actuated, 2), side 0 left, 1 right,
+    zero time length when muscles were not recorded; ``joint_torque`` (P, T, n_joints_all)
+    N*m; ``energy`` (P, n_actuated, 2) J over the run. Over the whole run, at every step:
+    ``stop_time`` (P, n_joints_all) s spent beyond the joint's mechanical stop and
+    ``angle_range`` (P, n_joints_all, 2) the smallest and largest joint angle (rad), both
+    NaN for a set that did not stay finite. ``ok`` (P,) False where a set's state stopped
+    being finite.
     """
 
     time: np.ndarray
@@ -142,6 +169,7 @@ class Trajectory:
     joint_angles: np.ndarray
     joint_velocities: np.ndarray
     points: np.ndarray
+    stimulation: np.ndarray
     activation: np.ndarray
     muscle_length: np.ndarray
     muscle_velocity: np.ndarray
@@ -149,13 +177,101 @@ class Trajectory:
     joint_torque: np.ndarray
     energy_rate: np.ndarray
     energy: np.ndarray
+    stop_time: np.ndarray
+    angle_range: np.ndarray
     ok: np.ndarray
-    n_actuated: int
-    dt: float
+    inputs: SimulationInputs
+
+    # The per-set arrays, in field order (all but time and inputs).
+    SET_ARRAYS = tuple(
+        (
+            "head_pose head_velocity joint_angles joint_velocities points stimulation "
+            "activation muscle_length muscle_velocity muscle_force joint_torque energy_rate "
+            "energy stop_time angle_range ok"
+        ).split()
+    )
+
+    @property
+    def robot(self) -> Robot:
+        return self.inputs.robot
+
+    @property
+    def params(self) -> MuscleParameters:
+        return self.inputs.params
+
+    @property
+    def frequency(self) -> float | None:
+        """Swimming frequency (Hz), None where the stimulation does not say (recorded EMG)."""
+        return self.inputs.frequency
+
+    @property
+    def dt(self) -> float:
+        return self.inputs.dt
+
+    @property
+    def n_sets(self) -> int:
+        return self.ok.shape[0]
+
+    @property
+    def n_actuated(self) -> int:
+        return self.robot.n_joints
 
     @property
     def actuated_angles(self) -> np.ndarray:
         return self.joint_angles[..., : self.n_actuated]
+
+    @property
+    def shortest_muscle_length(self) -> np.ndarray:
+        """The shortest length (m) each muscle reached over the run, (P, n_actuated, 2),
+        from the joint's angle range: the left muscle at the largest angle, the right at
+        the smallest. Not positive where the joint bent beyond what the muscle's geometry
+        allows (l = d -+ r tan(theta/2) <= 0; the muscle was then slack, without force);
+        NaN for a set that did not stay finite."""
+        na = self.n_actuated
+        shortest = np.full((self.n_sets, na, 2), np.nan)
+        ok = self.ok
+        d = self.robot.segment_lengths
+        r = self.params.r[ok]
+        shortest[ok, :, 0] = muscle_lengths(self.angle_range[ok, :na, 1], d, r)[0]
+        shortest[ok, :, 1] = muscle_lengths(self.angle_range[ok, :na, 0], d, r)[1]
+        return shortest
+
+    def select(self, sets: int | slice | ArrayLike) -> Trajectory:
+        """The sets at ``sets`` (an index, a slice or indices) as a trajectory of their own."""
+        index = _set_index(sets, self.n_sets)
+        arrays = {name: getattr(self, name)[index] for name in self.SET_ARRAYS}
+        inputs = replace(self.inputs, params=self.params.select(index))
+        return Trajectory(time=self.time, inputs=inputs, **arrays)
+
+    def table(self, set_index: int = 0):
+        """Set ``set_index``'s recorded time series as a `pandas.DataFrame`, one row per
+        instant: ``time_s``, the head's pose, every joint angle, and per muscle its
+        stimulation, activation, force and length and per joint its torque where muscles
+        were recorded (the columns of a swim's ``timeseries.csv``, docs/formats.md)."""
+        import pandas as pd
+
+        p = int(_set_index(set_index, self.n_sets)[0])
+        columns = {
+            "time_s": self.time,
+            "head_x_m": self.head_pose[p, :, 0],
+            "head_y_m": self.head_pose[p, :, 1],
+            "heading_rad": self.head_pose[p, :, 2],
+        }
+        for j in range(self.joint_angles.shape[2]):
+            columns[f"theta_{j + 1}_rad"] = self.joint_angles[p, :, j]
+        if self.activation.shape[1] == self.time.size:
+            for name, array, unit in (
+                ("stimulation", self.stimulation, ""),
+                ("activation", self.activation, ""),
+                ("force", self.muscle_force, "_n"),
+                ("length", self.muscle_length, "_m"),
+            ):
+                for j in range(self.n_actuated):
+                    for side, label in ((0, "left"), (1, "right")):
+                        columns[f"{name}_{label}_{j + 1}{unit}"] = array[p, :, j, side]
+        for j in range(self.n_actuated):
+            columns[f"torque_{j + 1}_nm"] = self.joint_torque[p, :, j]
+        return pd.DataFrame(columns)
 
 
 def pack_links(robot: Robot, water: Water) -> np.ndarray:
@@ -254,7 +370,9 @@ def simulate(
     and the passive tail are solved; torques are the ones that motion takes) or ``"pd"``
     (a PD position controller with gains ``pd_gains`` = (N*m/rad, N*m*s/rad) tracks ``wave``,
     as the robot's motors do). ``params`` holds P sets of muscle parameters (default: the
-    thesis' robot test values); every set is simulated in one compiled call. Initial joint
+    thesis' robot test values); every set is simulated in one compiled call, its muscles
+    driven by the stimulation delayed by its own ``time_lag``: u(t - time_lag) (the only
+    place a lag is applied; the trajectory records the delayed stimulation). Initial joint
     angles/velocities: (n_joints_all,) or (P, n_joints_all), rad and rad/s; the body starts
     with its snout at the origin heading along +x, its head moving at
     ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s); by default the head
@@ -307,8 +425,10 @@ def simulate(
             f"energy model must be one of {', '.join(MODELS)} or None, got {energy_model!r}."
         )
 
-    stim_kind, onsets, duty, amplitude, frequency, table = _pack_stimulation(
-        mode, stimulation, robot, n_steps, dt
+    if mode == "muscle" and stimulation is None:
+        stimulation = ReconstructedEMG.for_robot(robot)
+    stim_kind, onsets, duty, amplitude, frequency, table, table_t0 = _pack_stimulation(
+        mode, stimulation, robot, n_steps, dt, float(params.time_lag.max())
     )
     if mode in ("prescribed", "pd"):
         if wave is None:
@@ -364,6 +484,7 @@ def simulate(
         "theta": np.zeros((n_sets, n_rec, nj)),
         "thetad": np.zeros((n_sets, n_rec, nj)),
         "points": np.zeros((n_sets, n_rec, n_links + 1, 2)),
+        "stim": np.zeros((n_sets, tm, na, 2)),
         "act": np.zeros((n_sets, tm, na, 2)),
         "len": np.zeros((n_sets, tm, na, 2)),
         "vel": np.zeros((n_sets, tm, na, 2)),
@@ -371,6 +492,8 @@ def simulate(
         "torque": np.zeros((n_sets, n_rec, nj)),
         "erate": np.zeros((n_sets, tm, na, 2)),
         "energy": np.zeros((n_sets, na, 2)),
+        "stop_time": np.zeros((n_sets, nj)),
+        "angle_range": np.zeros((n_sets, nj, 2)),
         "ok": np.zeros(n_sets, dtype=np.bool_),
     }
     muscles = np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2))
@@ -392,6 +515,8 @@ def simulate(
     fset[batch.F_FREQUENCY] = frequency
     fset[batch.F_WAVE_FREQUENCY] = wave_frequency
     fset[batch.F_SLOW_FRACTION] = SLOW_FIBRE_FRACTION
+    fset[batch.F_TABLE_T0] = table_t0
+    fset[batch.F_TABLE_DT] = dt
     engine.rollout(
         link_table,
         joint_table,
@@ -412,6 +537,7 @@ def simulate(
         out["theta"],
         out["thetad"],
         out["points"],
+        out["stim"],
         out["act"],
         out["len"],
         out["vel"],
@@ -419,7 +545,29 @@ def simulate(
         out["torque"],
         out["erate"],
         out["energy"],
+        out["stop_time"],
+        out["angle_range"],
         out["ok"],
+    )
+    # A set that blew up went on from rest and may have blown up again: its extremes mean
+    # nothing.
+    out["stop_time"][~out["ok"]] = np.nan
+    out["angle_range"][~out["ok"]] = np.nan
+    inputs = SimulationInputs(
+        robot,
+        params,
+        stimulation if mode == "muscle" else None,
+        mode,
+        wave if mode in ("prescribed", "pd") else None,
+        water,
+        duration,
+        dt,
+        integrator,
+        w,
+        velocity,
+        activation,
+        energy_model,
+        JointLimits() if joint_limits is None else joint_limits,
     )
     return Trajectory(
         time=out["time"],
@@ -428,6 +576,7 @@ def simulate(
         joint_angles=out["theta"],
         joint_velocities=out["thetad"],
         points=out["points"],
+        stimulation=out["stim"],
         activation=out["act"],
         muscle_length=out["len"],
         muscle_velocity=out["vel"],
@@ -435,9 +584,10 @@ def simulate(
         joint_torque=out["torque"],
         energy_rate=out["erate"],
         energy=out["energy"],
+        stop_time=out["stop_time"],
+        angle_range=out["angle_range"],
         ok=out["ok"],
-        n_actuated=na,
-        dt=dt,
+        inputs=inputs,
     )
 
 
@@ -456,14 +606,16 @@ def _still_water_head_velocity(links: np.ndarray, q: np.ndarray, thetad: np.ndar
     return np.linalg.solve(columns, -momentum(joints_only))
 
 
-def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
-    """(kind, onsets, duty, amplitude, frequency, table) for the engine."""
+def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float, max_lag: float):
+    """(kind, onsets, duty, amplitude, frequency, table, table_t0) for the engine. A table
+    (recorded or sampled stimulation) is sampled on the step grid from ``table_t0`` =
+    -``max_lag`` (rounded up to a step) to the end, so that every set's delayed time
+    t - time_lag falls inside it: a recorded EMG repeats, a sampled stimulation is zero
+    before its first sample."""
     na = robot.n_joints
     empty = np.zeros((1, na, 2))
     if mode != "muscle":  # passive muscles, or joints driven without them
-        return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty
-    if stimulation is None:
-        stimulation = ReconstructedEMG.for_robot(robot)
+        return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty, 0.0
     if isinstance(stimulation, ReconstructedEMG):
         if stimulation.n_joints != na:
             raise InputError(f"the EMG has {stimulation.n_joints} joints, the robot {na}.")
@@ -475,13 +627,16 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
             float(stimulation.amplitude),
             float(stimulation.frequency),
             empty,
+            0.0,
         )
-    time = np.arange(n_steps + 1) * dt
+    n_before = math.ceil(max_lag / dt - 1e-9)
+    time = (np.arange(n_before + n_steps + 1) - n_before) * dt
     if isinstance(stimulation, RecordedEMG):
         u = stimulation.at(stimulation.time[0] + time, periodic=True)
     elif isinstance(stimulation, Stimulation):
         sampled = RecordedEMG(stimulation.time, stimulation.u, "the stimulation")
-        u = sampled.at(stimulation.time[0] + time)
+        u = np.zeros((time.size, *stimulation.u.shape[1:]))
+        u[n_before:] = sampled.at(stimulation.time[0] + time[n_before:])
     else:
         raise InputError(
             f"stimulation must be a ReconstructedEMG, RecordedEMG or Stimulation, "
@@ -497,4 +652,5 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float):
         0.0,
         1.0,
         np.ascontiguousarray(u),
+        float(time[0]),
     )

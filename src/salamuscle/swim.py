@@ -12,13 +12,13 @@ from pathlib import Path
 import numpy as np
 
 from salamuscle import __version__, analysis, validation
-from salamuscle.emg import ReconstructedEMG
+from salamuscle.emg import ReconstructedEMG, check_time_lag
 from salamuscle.errors import InputError
 from salamuscle.joint import rescaled_w
 from salamuscle.morphology import Robot
 from salamuscle.output_folder import check_replaceable, write_staged
-from salamuscle.parameter_file import write_parameters
-from salamuscle.simulate import DEFAULT_DT, JointWave, MuscleParameters, Trajectory, simulate
+from salamuscle.parameter_file import default_set, write_parameters
+from salamuscle.simulate import DEFAULT_DT, MuscleParameters, Trajectory, simulate
 from salamuscle.target import Target, thesis_target
 from salamuscle.water import Water
 
@@ -27,8 +27,9 @@ RESULT_MARKER = "metrics.json"  # a folder holding it holds a swim result
 
 @dataclass(frozen=True)
 class SwimSetup:
-    """Everything one swim needs, validated: the robot, one set of muscle parameters, the
-    stimulation (reconstructed EMG at ``frequency`` Hz, delayed by the set's time lag),
+    """Everything one swim needs, validated: the robot, one set of muscle parameters and
+    where it came from (``params_source``: a named set, a file, ...), the stimulation
+    (reconstructed EMG at ``frequency`` Hz, which the engine delays by the set's time lag),
     ``duration`` and ``dt`` (s), the water, the target and the analysis transient (s)."""
 
     robot: Robot
@@ -41,6 +42,7 @@ class SwimSetup:
     transient: float = analysis.DEFAULT_TRANSIENT
     animation: bool = True
     w: float | None = None
+    params_source: str = "given"
 
     @property
     def frequency(self) -> float:
@@ -58,11 +60,15 @@ def prepare_swim(
     transient: float = analysis.DEFAULT_TRANSIENT,
     animation: bool = True,
     w: float | None = None,
+    params_source: str = "given",
 ) -> SwimSetup:
-    """Check every input before anything runs or is written; defaults are the thesis'
-    robot test (F_max 30 N, l_opt 0.090 m, r 0.095 m on every joint, no time lag) and the
-    robot's rescaled force-length width w (thesis eq. 3.4) unless ``w`` is given."""
-    params = MuscleParameters.uniform(robot.n_joints) if params is None else params
+    """Check every input before anything runs or is written. Without ``params``, the
+    packaged set `salamuscle.parameter_file.default_set` picks: the ``fitted`` one for the
+    salamander robot with its tail at 1 Hz, the thesis' robot-test muscles elsewhere. The
+    force-length width w is the robot's rescaled one (thesis eq. 3.4) unless given."""
+    if params is None:
+        named = default_set(robot, float(validation.positive("frequency", frequency, " Hz")))
+        params, params_source = named.parameters(robot), named.name
     if params.n_sets != 1:
         raise InputError(f"a swim takes one parameter set, got {params.n_sets}.")
     if params.n_joints != robot.n_joints:
@@ -73,9 +79,8 @@ def prepare_swim(
     duration = float(validation.positive("duration", duration, " s"))
     dt = float(validation.positive("dt", dt, " s"))
     transient = float(validation.at_least("transient", transient, 0.0, " s"))
-    stimulation = ReconstructedEMG.for_robot(
-        robot, frequency=frequency, time_lag=float(params.time_lag[0])
-    )
+    stimulation = ReconstructedEMG.for_robot(robot, frequency=frequency)
+    check_time_lag(params.time_lag[0], frequency)
     if duration - transient < 1.0 / frequency - 1e-9:
         raise InputError(
             f"the duration ({duration:g} s) must exceed the {transient:g} s transient by at "
@@ -99,6 +104,7 @@ def prepare_swim(
         transient,
         animation,
         None if w is None else float(validation.positive("w", w)),
+        params_source,
     )
 
 
@@ -121,19 +127,41 @@ def run_swim(
     out: Path,
     overwrite: bool = False,
     progress: Callable[[str], None] = lambda stage: None,
-    extra_sections: tuple = (),
+    extra_sections: Callable[[Path, analysis.SwimAnalysis], list]
+    | None = None,
 ) -> SwimResult:
     """Simulate, analyse and write everything into ``out``. The files are written into a
     staging folder beside ``out`` and moved in only once all exist, so an interruption or
     an error leaves ``out`` as it was. ``progress`` is called with each stage's name;
-    ``extra_sections`` (`salamuscle.report.html.Section`) go into the report after its
-    first section (a fitting run's history, for instance)."""
+    ``extra_sections(folder, analysis)``, given the staging folder and the swim's analysis,
+    returns `salamuscle.report.html.Section` s for the report, after its first section (a
+    fitting run's history, for instance; files it writes belong under ``folder``)."""
     out = Path(out)
     check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
-    robot, f = setup.robot, setup.frequency
+    traj, result, reference = simulate_swim(setup, progress)
+    moved = write_staged(
+        out,
+        lambda staging: _write_results(
+            setup,
+            traj,
+            result,
+            reference,
+            staging,
+            progress,
+            [] if extra_sections is None else list(extra_sections(staging, result)),
+        ),
+    )
+    return SwimResult(setup, traj, result, reference, out, moved)
+
+
+def simulate_swim(
+    setup: SwimSetup, progress: Callable[[str], None] = lambda stage: None
+) -> tuple[Trajectory, analysis.SwimAnalysis, analysis.SwimAnalysis]:
+    """The swim's trajectory and analysis, and the analysis of the robot with the target
+    angles imposed; nothing is written."""
     progress("simulating")
     traj = simulate(
-        robot,
+        setup.robot,
         setup.params,
         setup.stimulation,
         setup.duration,
@@ -144,36 +172,19 @@ def run_swim(
     if not traj.ok[0]:
         raise InputError("the simulation did not stay finite; try a smaller --dt.")
     progress("simulating the target angles")
-    wave = JointWave(setup.target.amplitude_rad, setup.target.cumulative_phase_rad, f)
     ref_traj = simulate(
-        robot,
+        setup.robot,
         duration=setup.duration,
         dt=setup.dt,
         mode="prescribed",
-        wave=wave,
+        wave=setup.target.joint_wave(setup.frequency),
         water=setup.water,
         record_muscles=False,
     )
     progress("analysing")
-    u = setup.stimulation.at(traj.time)
-    result = analysis.analyse(
-        traj,
-        robot,
-        f,
-        l_opt=setup.params.l_opt[0],
-        target=setup.target,
-        stimulation=u,
-        transient=setup.transient,
-    )
-    reference = analysis.analyse(ref_traj, robot, f, target=setup.target, transient=setup.transient)
-
-    moved = write_staged(
-        out,
-        lambda staging: _write_results(
-            setup, traj, result, reference, staging, progress, list(extra_sections)
-        ),
-    )
-    return SwimResult(setup, traj, result, reference, out, moved)
+    result = analysis.analyse(traj, target=setup.target, transient=setup.transient)[0]
+    reference = analysis.analyse(ref_traj, target=setup.target, transient=setup.transient)[0]
+    return traj, result, reference
 
 
 def _write_results(
@@ -191,7 +202,8 @@ def _write_results(
     ]
     np.savez_compressed(
         folder / "trajectory.npz",
-        **{k: getattr(traj, k) for k in traj.__dataclass_fields__ if k not in ("n_actuated", "dt")},
+        time=traj.time,
+        **{name: getattr(traj, name) for name in Trajectory.SET_ARRAYS},
     )
     files.append(folder / "trajectory.npz")
 
@@ -234,6 +246,7 @@ def _write_results(
         if ffmpeg_available():
             movies.append(write_animation(traj, robot, folder / "animation.mp4", start=start))
         files += movies
+    files += [figure.path for section in extra_sections for figure in section.figures]
     progress("writing the report")
     files.append(
         write_swim_report(
@@ -273,6 +286,7 @@ def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
         "w": rescaled_w() if setup.w is None else setup.w,
         "target": setup.target.source,
         "parameters": {
+            "source": setup.params_source,
             "f_max": p.f_max[0].tolist(),
             "l_opt": p.l_opt[0].tolist(),
             "r": p.r[0].tolist(),
@@ -284,29 +298,12 @@ def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
 
 
 def _write_timeseries(setup: SwimSetup, traj: Trajectory, path: Path) -> Path:
-    """One row per recorded instant (docs/formats.md)."""
-    n = traj.n_actuated
+    """One row per recorded instant (docs/formats.md): the trajectory's table, with the
+    target's desired angle of every joint after the joint angles."""
+    table = traj.table()
     desired = setup.target.desired_angles(traj.time, setup.frequency)
-    columns = {
-        "time_s": traj.time,
-        "head_x_m": traj.head_pose[0, :, 0],
-        "head_y_m": traj.head_pose[0, :, 1],
-        "heading_rad": traj.head_pose[0, :, 2],
-    }
-    for j in range(traj.joint_angles.shape[2]):
-        columns[f"theta_{j + 1}_rad"] = traj.joint_angles[0, :, j]
-    for j in range(n):
-        columns[f"desired_{j + 1}_rad"] = desired[:, j]
-    for name, array, unit in (
-        ("activation", traj.activation, ""),
-        ("force", traj.muscle_force, "_n"),
-        ("length", traj.muscle_length, "_m"),
-    ):
-        for j in range(n):
-            for side, label in ((0, "left"), (1, "right")):
-                columns[f"{name}_{label}_{j + 1}{unit}"] = array[0, :, j, side]
-    for j in range(n):
-        columns[f"torque_{j + 1}_nm"] = traj.joint_torque[0, :, j]
-    data = np.column_stack(list(columns.values()))
-    np.savetxt(path, data, delimiter=",", header=",".join(columns), comments="", fmt="%.7g")
+    at = table.columns.get_loc(f"theta_{traj.joint_angles.shape[2]}_rad") + 1
+    for j in reversed(range(traj.n_actuated)):
+        table.insert(at, f"desired_{j + 1}_rad", desired[:, j])
+    table.to_csv(path, index=False, float_format="%.7g")
     return path

@@ -18,6 +18,7 @@ import numpy as np
 
 from salamuscle import reference, validation
 from salamuscle.errors import InputError
+from salamuscle.wave import JointWave
 
 CSV_COLUMNS = ("joint", "amplitude_rad", "phase_lag_rad")
 CSV_SPREAD_COLUMNS = ("amplitude_sd_rad", "phase_lag_sd_rad")
@@ -96,8 +97,13 @@ class Target:
                 for j in range(self.n_joints)
             ]
             return np.stack(columns, axis=1)
-        arg = 2 * np.pi * f * time[:, None]
-        return self.amplitude_rad * np.sin(arg - self.cumulative_phase_rad)
+        return self.joint_wave(f).angles(time)
+
+    def joint_wave(self, frequency: float | None = None) -> JointWave:
+        """The target's sine wave A_j sin(2 pi f t - Phi_j) at ``frequency`` (Hz; default
+        the target's own), e.g. to impose it on a robot (``simulate(mode="prescribed")``)."""
+        f = self.frequency if frequency is None else frequency
+        return JointWave(self.amplitude_rad, self.cumulative_phase_rad, f)
 
 
 def thesis_target(amplitude: str = "max") -> Target:

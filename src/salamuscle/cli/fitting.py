@@ -9,6 +9,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from salamuscle import protocol
 from salamuscle.cli.app import (
     NoTailOption,
     RobotOption,
@@ -22,6 +23,7 @@ from salamuscle.errors import InputError
 StoreOption = Annotated[
     Path, typer.Option("--store", help="The run store (SQLite file), created if needed.")
 ]
+STORE = Path(protocol.STORE)
 SchedulerOption = Annotated[
     str | None,
     typer.Option("--scheduler", help="Spread evaluations over this Dask scheduler (tcp://...)."),
@@ -77,10 +79,23 @@ def _fit_progress():
 
 
 def _fit_loop(bar, label: str, total: int, done: int):
+    """The progress callback of one run: the bar on a terminal; otherwise (a log file, CI)
+    one line about every twentieth of the run, and at its first and last iteration."""
     task = bar.add_task(label, total=total, completed=done, best="-")
+    every = max(1, total // 20)
 
     def progress(report) -> None:
         bar.update(task, completed=report.iteration, best=f"{report.best_fitness:.4g}")
+        if not bar.console.is_terminal and (
+            report.iteration % every == 0 or report.iteration in (done + 1, total)
+        ):
+            error = "" if report.best_error is None else f" (error {report.best_error:.4g})"
+            bar.console.print(
+                f"{label}: iteration {report.iteration}/{total}, best fitness "
+                f"{report.best_fitness:.6g}{error}, swarm mean {report.mean_fitness:.4g}, "
+                f"{report.wall_s:.1f} s",
+                highlight=False,
+            )
 
     return progress
 
@@ -94,20 +109,33 @@ def fit(
         str, typer.Option(help="Parameter space: full, full-restrain, profile or a .toml file.")
     ] = "full",
     frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
-    population: Annotated[int, typer.Option(help="Particles per iteration.")] = 200,
-    iterations: Annotated[int, typer.Option(help="Iterations.")] = 200,
+    population: Annotated[int, typer.Option(help="Particles per iteration.")] = protocol.POPULATION,
+    iterations: Annotated[int, typer.Option(help="Iterations.")] = protocol.ITERATIONS,
     optimizer: Annotated[str, typer.Option(help="pso or cmaes.")] = "pso",
     seed: Annotated[int, typer.Option(help="Random seed (same seed, same result).")] = 0,
-    duration: Annotated[float, typer.Option(help="Simulated time per particle (s).")] = 10.0,
-    transient: Annotated[float, typer.Option(help="Time before the error counts (s).")] = 5.0,
-    dt: Annotated[float, typer.Option(help="Search step (s).")] = 4e-3,
+    duration: Annotated[
+        float, typer.Option(help="Simulated time per particle (s).")
+    ] = protocol.DURATION,
+    transient: Annotated[
+        float, typer.Option(help="Time before the error counts (s).")
+    ] = protocol.TRANSIENT,
+    dt: Annotated[float, typer.Option(help="Search step (s).")] = protocol.SEARCH_DT,
     integrator: Annotated[
         str, typer.Option(help="Search integrator: euler, bdf2 or extrapolated.")
-    ] = "euler",
+    ] = protocol.SEARCH_INTEGRATOR,
     fitness: Annotated[
         str, typer.Option(help="inverse-error (the thesis') or distance-per-error-energy.")
     ] = "inverse-error",
-    topology: Annotated[str, typer.Option(help="PSO neighbourhood: global or ring.")] = "global",
+    topology: Annotated[
+        str | None, typer.Option(help="PSO neighbourhood: global (default) or ring.")
+    ] = None,
+    limit_penalty: Annotated[
+        float,
+        typer.Option(
+            help="Added to a particle's error per fraction of the run a joint spends on its "
+            "stop, and once if a muscle's length reaches zero (0: the thesis' error)."
+        ),
+    ] = protocol.LIMIT_PENALTY,
     w: Annotated[
         float | None,
         typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
@@ -115,7 +143,7 @@ def fit(
     target: Annotated[
         Path | None, typer.Option(help="Target kinematics CSV (default: thesis table 2.1).")
     ] = None,
-    store: StoreOption = Path("salamuscle-runs.sqlite"),
+    store: StoreOption = STORE,
     name: Annotated[str | None, typer.Option(help="Run name (default: made from settings).")] = (
         None
     ),
@@ -132,6 +160,8 @@ def fit(
     from salamuscle.fitting.store import RunStore
 
     config = None
+    if topology is not None and optimizer != "pso":
+        raise InputError(f"--topology is a PSO setting; optimizer {optimizer!r} has none.")
     if resume is None:
         config = FitConfig(
             robot=robot,
@@ -148,8 +178,9 @@ def fit(
             integrator=integrator,
             fitness=fitness,
             target=str(target) if target else None,
-            optimizer_options={"topology": topology} if optimizer == "pso" else {},
+            optimizer_options={} if topology is None else {"topology": topology},
             w=w,
+            limit_penalty=limit_penalty,
         )
         config.build()  # every input is checked before the store is touched
         name = name or (
@@ -193,7 +224,7 @@ app.add_typer(runs_app, name="runs")
 
 @runs_app.command("list")
 @clean_errors
-def runs_list(store: StoreOption = Path("salamuscle-runs.sqlite")) -> None:
+def runs_list(store: StoreOption = STORE) -> None:
     """One line per stored run."""
     from salamuscle.fitting.store import RunStore
 
@@ -230,7 +261,7 @@ def runs_list(store: StoreOption = Path("salamuscle-runs.sqlite")) -> None:
 
 @runs_app.command("show")
 @clean_errors
-def runs_show(name: str, store: StoreOption = Path("salamuscle-runs.sqlite")) -> None:
+def runs_show(name: str, store: StoreOption = STORE) -> None:
     """A run's settings, progress and best parameters."""
     from salamuscle.fitting.store import RunStore
 
@@ -256,13 +287,26 @@ def runs_show(name: str, store: StoreOption = Path("salamuscle-runs.sqlite")) ->
         console.print(
             f"time lag {p['time_lag']:.4g} s; {history.wall_s.sum():.0f} s of computing so far"
         )
+        _print_limits(r.best_evaluation)
+
+
+def _print_limits(evaluation: dict | None) -> None:
+    """What the best set met of the joints' stops and the muscles' geometry in the search."""
+    from salamuscle.analysis import limit_warnings
+
+    if evaluation is None:
+        console.print("limits of the best set: not recorded (a store from an older salamuscle)")
+        return
+    notes = limit_warnings(evaluation["stop_time_s"], evaluation["shortest_muscle_length_m"])
+    for note in notes or ["the best set met no joint stop and no slack muscle in the search"]:
+        console.print(f"limits of the best set: {note}", highlight=False)
 
 
 @runs_app.command("export")
 @clean_errors
 def runs_export(
     name: str,
-    store: StoreOption = Path("salamuscle-runs.sqlite"),
+    store: StoreOption = STORE,
     out: Annotated[
         Path | None, typer.Option("--out", help="Parameter file (default: NAME.toml).")
     ] = None,
@@ -289,8 +333,14 @@ def _require_store(store: Path) -> None:
 @clean_errors
 def report(
     names: Annotated[list[str], typer.Argument(help="Runs to report.")],
-    store: StoreOption = Path("salamuscle-runs.sqlite"),
+    store: StoreOption = STORE,
     out: Annotated[Path, typer.Option("--out", help="Report folder.")] = Path("reports"),
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace earlier reports of these runs.")
+    ] = False,
+    animation: Annotated[
+        bool, typer.Option("--animation/--no-animation", help="Animate each run's best set.")
+    ] = True,
 ) -> None:
     """Write each run's HTML report and an index page over them ("Appendix: All
     Optimization")."""
@@ -299,7 +349,7 @@ def report(
 
     _require_store(store)
     with RunStore(store) as runs:
-        index = write_run_reports(runs, names, out, progress=console.print)
+        index = write_run_reports(runs, names, out, overwrite, animation, console.print)
     console.print(f"wrote {index}")
 
 
@@ -307,7 +357,7 @@ def report(
 @clean_errors
 def campaign(
     file: Annotated[Path, typer.Argument(help="Campaign TOML (examples/thesis_campaign.toml).")],
-    store: StoreOption = Path("salamuscle-runs.sqlite"),
+    store: StoreOption = STORE,
     scheduler: SchedulerOption = None,
 ) -> None:
     """Do a list of runs one after another; running it again resumes where it stopped."""

@@ -140,14 +140,9 @@ def emg_command(
             else emg.duty_cycle_profile()
         )
         pattern = emg.ReconstructedEMG.for_robot(
-            body,
-            frequency=frequency,
-            amplitude=amplitude,
-            time_lag=time_lag,
-            phase_lag=lag,
-            duty_cycle=duty,
+            body, frequency=frequency, amplitude=amplitude, phase_lag=lag, duty_cycle=duty
         )
-        stimulation = pattern.sample(duration, dt)
+        stimulation = pattern.sample(duration, dt, emg.check_time_lag(time_lag, frequency))
         title = f"Reconstructed EMG, {body.name}, {frequency:g} Hz"
     figure = emg_figure(stimulation, out / "emg.png", title)
     table = out / "emg.csv"

@@ -45,10 +45,11 @@ def swim(
     duration: Annotated[float, typer.Option(help="Simulated time (s).")] = 10.0,
     dt: Annotated[float, typer.Option(help="Integration step (s).")] = DEFAULT_DT,
     params: Annotated[
-        Path | None,
+        str | None,
         typer.Option(
-            help="Muscle parameter TOML (f_max, l_opt, r, time_lag); default: the "
-            "thesis' robot test, 30 N, 0.090 m, 0.095 m."
+            help="Muscle parameters: a TOML file (f_max, l_opt, r, time_lag) or a named "
+            "set, fitted or robot-test (the thesis' 30 N, 0.090 m, 0.095 m); default: "
+            "fitted for the salamander with its tail at 1 Hz, robot-test elsewhere."
         ),
     ] = None,
     target: Annotated[
@@ -82,14 +83,15 @@ def swim(
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from salamuscle.parameter_file import read_parameters
+    from salamuscle.parameter_file import load_parameters
     from salamuscle.swim import prepare_swim, run_swim
     from salamuscle.target import target_from_csv
 
     body = morphology.load_robot(robot, tail=not no_tail)
+    muscles, source = load_parameters(params, body) if params else (None, "given")
     setup = prepare_swim(
         body,
-        read_parameters(params, body.n_joints) if params else None,
+        muscles,
         frequency,
         duration,
         dt,
@@ -98,6 +100,7 @@ def swim(
         transient,
         animation,
         w,
+        source,
     )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=not console.is_terminal) as bar:
@@ -108,6 +111,9 @@ def swim(
 
         result = run_swim(setup, out, overwrite, progress)
     console.print(_swim_table(result))
+    console.print(f"muscle parameters: {setup.params_source}", highlight=False)
+    for note in result.result.limit_warnings():
+        console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
     console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
 
 

@@ -26,13 +26,14 @@ from numba import njit, prange
 
 from salamuscle.engine.dynamics import LINK_LENGTH, accelerations, joint_rotations
 from salamuscle.engine.forces import (
+    JOINT_LIMIT,
     JOINT_REST_LENGTH,
     MODE_MUSCLE,
     MODE_PRESCRIBED,
     activate,
     energy_rates,
     joint_torques,
-    wave,
+    stimulate,
 )
 from salamuscle.engine.lanes import (
     ACT,
@@ -67,12 +68,16 @@ from salamuscle.engine.lanes import (
     POINT_Y,
     QDD_PRESCRIBED,
     STIFF,
+    STIM,
+    STOP_TIME,
     TAU,
     TAU_OUT,
     TAU_PHYS,
     TH_EVAL,
     THD_EVAL,
     THETA,
+    THETA_MAX,
+    THETA_MIN,
     THETAD,
     THETADD,
     VB,
@@ -84,7 +89,9 @@ from salamuscle.engine.lanes import (
     lane_at,
     new_arena,
 )
+from salamuscle.joint import muscle_lengths_kernel
 from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos, sin_cos_any
+from salamuscle.wave import joint_wave_kernel
 
 STIM_BURSTS, STIM_TABLE = 0, 1
 INTEGRATOR_EULER, INTEGRATOR_EXTRAPOLATED, INTEGRATOR_BDF2 = 0, 1, 2
@@ -103,8 +110,18 @@ MUSCLE_F_MAX, MUSCLE_L_OPT, MUSCLE_R = range(3)
     I_RECORD_EVERY,
 ) = range(9)
 I_COUNT = 9
-F_DT, F_W, F_V_REL, F_AMPLITUDE, F_FREQUENCY, F_WAVE_FREQUENCY, F_SLOW_FRACTION = range(7)
-F_COUNT = 7
+(
+    F_DT,
+    F_W,
+    F_V_REL,
+    F_AMPLITUDE,
+    F_FREQUENCY,
+    F_WAVE_FREQUENCY,
+    F_SLOW_FRACTION,
+    F_TABLE_T0,
+    F_TABLE_DT,
+) = range(9)
+F_COUNT = 9
 
 
 # Largest disagreement between the full step and the two half steps, as a fraction of
@@ -231,7 +248,9 @@ def _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
     if prescribed_mode:
         for j in range(na):
             for b in range(LANES):
-                th, thd, qdd = wave(arena, two_pi_f, t, j, b)
+                th, thd, qdd = joint_wave_kernel(
+                    arena[at(j + 1, WAVE_AMP) + b], arena[at(j + 1, WAVE_PHASE) + b], two_pi_f, t
+                )
                 arena[at(j + 1, THETA + ev) + b] = th
                 arena[at(j + 1, THETAD + ev) + b] = thd
                 arena[at(j + 1, QDD_PRESCRIBED) + b] = qdd
@@ -287,7 +306,9 @@ def _update(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_ne
         i = j + 1
         if prescribed[j]:
             for b in range(LANES):
-                th, thd, _ = wave(arena, two_pi_f, t_new, j, b)
+                th, thd, _ = joint_wave_kernel(
+                    arena[at(i, WAVE_AMP) + b], arena[at(i, WAVE_PHASE) + b], two_pi_f, t_new
+                )
                 arena[at(i, THETA + dst) + b] = th
                 arena[at(i, THETAD + dst) + b] = thd
         else:
@@ -381,6 +402,21 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _watch_limits(arena, joints, nj, dt):
+    """Add the step to every joint's time beyond its stop (`STOP_TIME`) where the new state
+    (slot START) is beyond it, and widen the joint's range (`THETA_MIN`, `THETA_MAX`)."""
+    for i in range(1, nj + 1):
+        limit = joints[i - 1, JOINT_LIMIT]
+        for b in range(LANES):
+            th = arena[at(i, THETA + START) + b]
+            arena[at(i, STOP_TIME) + b] += dt if abs(th) > limit else 0.0
+            low = arena[at(i, THETA_MIN) + b]
+            high = arena[at(i, THETA_MAX) + b]
+            arena[at(i, THETA_MIN) + b] = th if th < low else low
+            arena[at(i, THETA_MAX) + b] = th if th > high else high
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _points(links, arena, lane):
     """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
     every joint and the tail tip in slot START: the links' headings come from composing
@@ -416,6 +452,7 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs):
         out_theta,
         out_thetad,
         out_points,
+        out_stim,
         out_act,
         out_len,
         out_vel,
@@ -447,6 +484,7 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs):
         if out_act.shape[1] > 0:
             for j in range(out_act.shape[2]):
                 for s in range(2):
+                    out_stim[p, rec, j, s] = arena[at(j + 1, STIM + s) + b]
                     out_act[p, rec, j, s] = arena[at(j + 1, ACT_USED + s) + b]
                     out_len[p, rec, j, s] = arena[at(j + 1, LENGTH + s) + b]
                     out_vel[p, rec, j, s] = arena[at(j + 1, VELOCITY + s) + b]
@@ -471,6 +509,8 @@ def _load_block(arena, lane, p_first, n_particles, joints, muscles, time_lag, wa
         for j in range(nj):
             arena[at(j + 1, THETA + START) + b] = q0[p, 3 + j]
             arena[at(j + 1, THETAD + START) + b] = v0[p, 3 + j]
+            arena[at(j + 1, THETA_MIN) + b] = q0[p, 3 + j]
+            arena[at(j + 1, THETA_MAX) + b] = q0[p, 3 + j]
         for j in range(na):
             i = j + 1
             arena[at(i, F_MAX) + b] = muscles[p, j, MUSCLE_F_MAX]
@@ -482,9 +522,11 @@ def _load_block(arena, lane, p_first, n_particles, joints, muscles, time_lag, wa
             for s in range(2):
                 arena[at(i, ACT + 2 * START + s) + b] = a0[p, j, s]
             # The muscle lengths before the first step, for finite-difference velocities.
-            tan_h = math.tan(0.5 * q0[p, 3 + j])
-            arena[at(i, LENGTH_PREV) + b] = joints[j, JOINT_REST_LENGTH] - r * tan_h
-            arena[at(i, LENGTH_PREV + 1) + b] = joints[j, JOINT_REST_LENGTH] + r * tan_h
+            l_left, l_right = muscle_lengths_kernel(
+                math.tan(0.5 * q0[p, 3 + j]), joints[j, JOINT_REST_LENGTH], r
+            )
+            arena[at(i, LENGTH_PREV) + b] = l_left
+            arena[at(i, LENGTH_PREV + 1) + b] = l_right
         lane[lane_at(L_LAG) + b] = time_lag[p]
     # A restart blends in the previous state with weight zero: it must be finite.
     _copy_state(arena, nj, START, PREV)
@@ -538,6 +580,7 @@ def rollout(
     out_theta,
     out_thetad,
     out_points,
+    out_stim,
     out_act,
     out_len,
     out_vel,
@@ -545,14 +588,18 @@ def rollout(
     out_torque,
     out_energy_rate,
     out_energy,
+    out_stop_time,
+    out_angle_range,
     out_ok,
 ):
     """Simulate ``P = muscles.shape[0]`` particles for ``iset[I_N_STEPS]`` steps, `BLOCK`
     particles at a time in SIMD lanes, blocks in parallel.
 
     Records every ``iset[I_RECORD_EVERY]`` steps (and the last state) into the ``out_*``
-    arrays; ``out_act`` .. ``out_energy_rate`` may have zero time length to skip muscle
-    recording. ``out_ok[p]`` is False when particle p's state stopped being finite (its
+    arrays; ``out_stim`` .. ``out_energy_rate`` may have zero time length to skip muscle
+    recording. Over the whole run, ``out_stop_time`` (P, n_joints) holds each joint's time
+    beyond its stop (s) and ``out_angle_range`` (P, n_joints, 2) its smallest and largest
+    angle (rad). ``out_ok[p]`` is False when particle p's state stopped being finite (its
     later records are NaN).
     """
     n_particles = muscles.shape[0]
@@ -571,18 +618,26 @@ def rollout(
     clamp = iset[I_CLAMP] != 0
     w = fset[F_W]
     v_rel = fset[F_V_REL]
-    frequency = fset[F_FREQUENCY]
-    amplitude = fset[F_AMPLITUDE]
     two_pi_f = 2.0 * math.pi * fset[F_WAVE_FREQUENCY]
     slow_fraction = fset[F_SLOW_FRACTION]
     n_rec = out_base.shape[1]
-    n_table = table.shape[0]
+    stimulation = (
+        stim_bursts,
+        onsets,
+        duty,
+        fset[F_FREQUENCY],
+        fset[F_AMPLITUDE],
+        table,
+        fset[F_TABLE_T0],
+        fset[F_TABLE_DT],
+    )
     outputs = (
         out_base,
         out_base_vel,
         out_theta,
         out_thetad,
         out_points,
+        out_stim,
         out_act,
         out_len,
         out_vel,
@@ -623,6 +678,8 @@ def rollout(
                 if recording:
                     _evaluated_state(arena, nj, na, START, False, two_pi_f, k * dt)
                     _copy_rows(arena, 1, na + 1, ACT + 2 * START, ACT_EVAL, 2)
+                    if mode == MODE_MUSCLE:  # the stimulation recorded is that at t_k
+                        stimulate(arena, lane, na, stimulation, k * dt)
                     _forces(
                         mode,
                         joints,
@@ -664,28 +721,11 @@ def rollout(
                 energy_h = stages[stage, S_ENERGY] * dt
                 _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t)
                 # Stimulation and activation (exact update, the stimulation held over the
-                # activation's step). A table is interpolated linearly between its samples.
+                # activation's step).
                 _copy_rows(arena, 1, na + 1, ACT + 2 * src_act, ACT_EVAL, 2)
                 if mode == MODE_MUSCLE:
-                    row = k + stages[stage, S_T_STIM]
-                    i_row = min(int(row), n_table - 1)
-                    activate(
-                        arena,
-                        lane,
-                        na,
-                        table,
-                        i_row,
-                        min(i_row + 1, n_table - 1),
-                        row - int(row),
-                        onsets,
-                        duty,
-                        t_stim,
-                        frequency,
-                        amplitude,
-                        stim_bursts,
-                        euler_activation,
-                        stages[stage, S_H_ACT] * dt,
-                    )
+                    stimulate(arena, lane, na, stimulation, t_stim)
+                    activate(arena, na, euler_activation, stages[stage, S_H_ACT] * dt)
                 _copy_rows(arena, 1, na + 1, ACT_EVAL, ACT + 2 * dst, 2)
                 needs_rates = energy_h > 0.0 or stages[stage, S_RECORD] != 0.0
                 _forces(
@@ -729,6 +769,7 @@ def rollout(
             if k == n_steps:
                 break
             _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec)
+            _watch_limits(arena, joints, nj, dt)
         for b in range(BLOCK):
             p = p_first + b
             if p >= n_particles:
@@ -737,6 +778,10 @@ def rollout(
             for j in range(na):
                 for s in range(2):
                     out_energy[p, j, s] = arena[at(j + 1, ENERGY + s) + b]
+            for j in range(nj):
+                out_stop_time[p, j] = arena[at(j + 1, STOP_TIME) + b]
+                out_angle_range[p, j, 0] = arena[at(j + 1, THETA_MIN) + b]
+                out_angle_range[p, j, 1] = arena[at(j + 1, THETA_MAX) + b]
             for kk in range(failed_at[b], n_rec):
                 out_base[p, kk, :] = np.nan
                 out_base_vel[p, kk, :] = np.nan

@@ -41,19 +41,16 @@ from salamuscle.engine.lanes import (
     at,
     lane_at,
 )
+from salamuscle.joint import joint_torque_kernel, length_rate_kernel, muscle_lengths_kernel
 from salamuscle.muscle import (
     B_ACTIVATION,
     T_ACTIVATION,
     activation_step_euler_kernel,
     activation_step_exact_kernel,
-    force_length_kernel,
-    force_length_log_slope_kernel,
-    force_velocity_kernel,
-    force_velocity_slope_kernel,
-    passive_force_kernel,
-    passive_force_slope_kernel,
+    muscle_state_kernel,
 )
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos_any
+from salamuscle.vecmath import ERROR_MODEL, FASTMATH
+from salamuscle.wave import joint_wave_kernel
 
 MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD = 0, 1, 2
 JOINT_STIFFNESS, JOINT_DAMPING, JOINT_REST_LENGTH, JOINT_LIMIT, JOINT_LIMIT_STIFFNESS = range(5)
@@ -61,65 +58,48 @@ JOINT_LIMIT_DAMPING = 5
 JOINT_COLUMNS = 6
 
 
-# The helpers called inside loops over lanes are inlined (numba compiles every function on
-# its own, so LLVM never inlines a call, and a loop with a call in it is not vectorised).
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def _muscle(a, l, v, f_max, l_opt, w, v_rel):
-    """Contractile force, passive force, dF/dl and dF/dv of one muscle."""
-    v_max = v_rel * l_opt
-    fl = force_length_kernel(l, l_opt, w)
-    fv = force_velocity_kernel(v, v_max)
-    f_ce = f_max * a * fl * fv
-    f_pe = passive_force_kernel(l, f_max, l_opt, w)
-    # f_l' = f_l (ln f_l)': one exponential per muscle and step.
-    dfdl = f_ce * force_length_log_slope_kernel(l, l_opt, w) + passive_force_slope_kernel(
-        l, f_max, l_opt, w
-    )
-    dfdv = f_max * a * fl * force_velocity_slope_kernel(v, v_max)
-    return f_ce, f_pe, dfdl, dfdv
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def wave(arena, two_pi_f, t, j, b):
-    """Angle, rate and acceleration of joint j's prescribed wave A sin(2 pi f t - Phi) in
-    lane b."""
-    amp = arena[at(j + 1, WAVE_AMP) + b]
-    s, c = sin_cos_any(two_pi_f * t - arena[at(j + 1, WAVE_PHASE) + b])
-    return amp * s, amp * two_pi_f * c, -amp * two_pi_f * two_pi_f * s
+# Inside loops over lanes every call is inlined (`inline="always"` on the kernels): numba
+# compiles each function on its own, LLVM never inlines a call, and a loop with a call in
+# it is not vectorised.
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def stimulate(arena, lane, n_muscle_joints, stimulation, t_stim):
+    """Stimulation (`STIM`) of every muscle at ``t_stim`` (s) minus the lane's time lag
+    (`L_LAG`). ``stimulation`` is (bursts?, onsets, duty, frequency, amplitude, table,
+    table_t0, table_dt): the reconstructed bursts, or the table (rows at ``table_t0`` + k
+    ``table_dt`` s) interpolated linearly."""
+    stim_bursts, onsets, duty, frequency, amplitude, table, table_t0, table_dt = stimulation
+    if stim_bursts:
+        for j in range(n_muscle_joints):
+            duty_j = duty[j]
+            for s in range(2):
+                onset = onsets[j, s]
+                for b in range(LANES):
+                    arena[at(j + 1, STIM + s) + b] = half_sine_burst_kernel(
+                        t_stim - lane[lane_at(L_LAG) + b], frequency, onset, duty_j, amplitude
+                    )
+        return
+    last = table.shape[0] - 1
+    for j in range(n_muscle_joints):
+        for s in range(2):
+            for b in range(LANES):
+                row = (t_stim - lane[lane_at(L_LAG) + b] - table_t0) / table_dt
+                row = min(max(row, 0.0), float(last))
+                i = int(row)
+                i_next = min(i + 1, last)
+                frac = row - i
+                arena[at(j + 1, STIM + s) + b] = (1.0 - frac) * table[i, j, s] + frac * table[
+                    i_next, j, s
+                ]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def activate(
-    arena,
-    lane,
-    n_muscle_joints,
-    table,
-    i_row,
-    i_next,
-    frac,
-    onsets,
-    duty,
-    t_stim,
-    frequency,
-    amplitude,
-    stim_bursts,
-    euler_activation,
-    h_act,
-):
-    """Stimulation (`STIM`) at ``t_stim`` (the reconstructed bursts, each lane shifted by
-    its EMG lag, or the table interpolated between rows ``i_row`` and ``i_next``), and the
-    activation (`ACT_EVAL`, in place) after ``h_act`` s with the stimulation held."""
+def activate(arena, n_muscle_joints, euler_activation, h_act):
+    """The activation (`ACT_EVAL`, in place) after ``h_act`` s with the stimulation (`STIM`)
+    held: the exact update, or explicit Euler."""
     for j in range(n_muscle_joints):
-        duty_j = duty[j]
         for s in range(2):
-            u_table = (1.0 - frac) * table[i_row, j, s] + frac * table[i_next, j, s]
-            onset = onsets[j, s]
             for b in range(LANES):
-                u_burst = half_sine_burst_kernel(
-                    t_stim - lane[lane_at(L_LAG) + b], frequency, onset, duty_j, amplitude
-                )
-                u = u_burst if stim_bursts else u_table
-                arena[at(j + 1, STIM + s) + b] = u
+                u = arena[at(j + 1, STIM + s) + b]
                 a = arena[at(j + 1, ACT_EVAL + s) + b]
                 a_euler = activation_step_euler_kernel(a, u, h_act, B_ACTIVATION, T_ACTIVATION)
                 a_exact = activation_step_exact_kernel(a, u, h_act, B_ACTIVATION, T_ACTIVATION)
@@ -156,11 +136,10 @@ def joint_torques(mode, joints, gains, n_muscle_joints, arena, lane, w, v_rel, t
             d = joints[j, JOINT_REST_LENGTH]
             for b in range(LANES):
                 r = arena[at(r_, ARM_R) + b]
-                tan_h = -arena[at(r_, W_SIN) + b] / (1.0 + arena[at(r_, W_COS) + b])
-                sec2 = 1.0 + tan_h * tan_h
-                l_left = d - r * tan_h
-                l_right = d + r * tan_h
-                v_analytic = 0.5 * r * sec2 * arena[at(r_, THD_EVAL) + b]
+                tan_half = -arena[at(r_, W_SIN) + b] / (1.0 + arena[at(r_, W_COS) + b])
+                l_left, l_right = muscle_lengths_kernel(tan_half, d, r)
+                rate = length_rate_kernel(tan_half, r)
+                v_analytic = rate * arena[at(r_, THD_EVAL) + b]
                 beta = lane[lane_at(L_BETA) + b]
                 v_left_fd = (arena[at(r_, LENGTH_PREV) + b] - l_left) / beta
                 v_right_fd = (arena[at(r_, LENGTH_PREV + 1) + b] - l_right) / beta
@@ -178,25 +157,33 @@ def joint_torques(mode, joints, gains, n_muscle_joints, arena, lane, w, v_rel, t
                 arena[at(r_, ACT_USED + 1) + b] = a_right
                 f_max = arena[at(r_, F_MAX) + b]
                 l_opt = arena[at(r_, L_OPT) + b]
-                fl_ce, fl_pe, dl_dl, dl_dv = _muscle(a_left, l_left, v_left, f_max, l_opt, w, v_rel)
-                fr_ce, fr_pe, dr_dl, dr_dv = _muscle(
+                fl_ce, fl_pe, dl_dl, dl_dv = muscle_state_kernel(
+                    a_left, l_left, v_left, f_max, l_opt, w, v_rel
+                )
+                fr_ce, fr_pe, dr_dl, dr_dv = muscle_state_kernel(
                     a_right, l_right, v_right, f_max, l_opt, w, v_rel
                 )
                 arena[at(r_, F_ACTIVE) + b] = fl_ce
                 arena[at(r_, F_ACTIVE + 1) + b] = fr_ce
-                arena[at(r_, FORCE) + b] = fl_ce + fl_pe
-                arena[at(r_, FORCE + 1) + b] = fr_ce + fr_pe
-                arm2 = 0.25 * r * r * sec2
-                arena[at(r_, TAU_PHYS) + b] += 0.5 * r * (fl_ce + fl_pe - fr_ce - fr_pe)
-                # Only a positive stiffness is treated implicitly (max() is a call).
-                k_muscle = arm2 * (dl_dl + dr_dl)
+                f_left = fl_ce + fl_pe
+                f_right = fr_ce + fr_pe
+                arena[at(r_, FORCE) + b] = f_left
+                arena[at(r_, FORCE + 1) + b] = f_right
+                arena[at(r_, TAU_PHYS) + b] += joint_torque_kernel(f_left, f_right, r)
+                # The torque's derivatives are the torques of the forces' derivatives:
+                # dl_left/dtheta = -rate, dl_right/dtheta = rate, and dv/dtheta' likewise
+                # with the opposite signs. Only a positive stiffness is treated implicitly
+                # (max() is a call).
+                k_muscle = -joint_torque_kernel(-rate * dl_dl, rate * dr_dl, r)
                 arena[at(r_, STIFF) + b] += k_muscle if k_muscle > 0.0 else 0.0
-                arena[at(r_, DAMP) + b] -= arm2 * (dl_dv + dr_dv)
+                arena[at(r_, DAMP) + b] -= joint_torque_kernel(rate * dl_dv, -rate * dr_dv, r)
     elif mode == MODE_PD:
         for j in range(n_muscle_joints):
             r_ = j + 1
             for b in range(LANES):
-                target, target_rate, _ = wave(arena, two_pi_f, t, j, b)
+                target, target_rate, _ = joint_wave_kernel(
+                    arena[at(r_, WAVE_AMP) + b], arena[at(r_, WAVE_PHASE) + b], two_pi_f, t
+                )
                 arena[at(r_, TAU_PHYS) + b] += gains[j, 0] * (
                     target - arena[at(r_, TH_EVAL) + b]
                 ) + gains[j, 1] * (target_rate - arena[at(r_, THD_EVAL) + b])

@@ -57,7 +57,10 @@ BASE = 82
 VB = 97
 VB_EVAL = 112
 BASE_ACC = 115
-ROWS = 118
+# Joint j over the whole run: the time spent beyond its stop (s) and the smallest and
+# largest angle of the steps' states (rad).
+STOP_TIME, THETA_MIN, THETA_MAX = 118, 119, 120
+ROWS = 121
 ROWS_U = np.uint64(ROWS)
 
 # Rows of the lane array: beta of the current stage and of the lane's next step (s), the

@@ -7,7 +7,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from salamuscle import analysis, validation
+from salamuscle import analysis, protocol, validation
+from salamuscle.analysis import json_ready
 from salamuscle.emg import ReconstructedEMG
 from salamuscle.errors import InputError
 from salamuscle.fitting.spaces import ParameterSpace
@@ -24,34 +25,51 @@ class Evaluation:
     """Per particle (P,): ``fitness`` (higher is better, 0 for a set that blew up),
     ``error`` (MODEL.md section 6; inf for a blown-up set), ``distance_bl`` over the
     window and ``energy_j``, the metabolic energy of all muscles over the run (NaN when the
-    fitness does not need it)."""
+    fitness does not need it); over the whole run, ``stop_time_s`` (P, n_joints_all), each
+    joint's time beyond its mechanical stop, and ``shortest_muscle_length_m``
+    (P, n_actuated, 2), not positive where a muscle's geometry collapsed."""
 
     fitness: np.ndarray
     error: np.ndarray
     distance_bl: np.ndarray
     energy_j: np.ndarray
+    stop_time_s: np.ndarray
+    shortest_muscle_length_m: np.ndarray
+
+    def summary(self, index: int) -> dict:
+        """Particle ``index``'s error and limits, JSON-ready (the run store keeps the best
+        one's); a non-finite error is None."""
+        return {
+            "error": json_ready(self.error[index]),
+            "stop_time_s": json_ready(self.stop_time_s[index]),
+            "shortest_muscle_length_m": json_ready(self.shortest_muscle_length_m[index]),
+        }
 
 
 @dataclass(frozen=True)
 class Objective:
     """What a particle is scored on: ``robot`` swimming ``duration`` s on the reconstructed
     EMG at the space's frequency, steps of ``dt`` s with ``integrator``, measured after
-    ``transient`` s against ``target``."""
+    ``transient`` s against ``target``. ``limit_penalty`` (default 0, the thesis' protocol)
+    adds to a particle's error ``limit_penalty`` times (the longest fraction of the run a
+    joint spent beyond its stop, plus 1 if a muscle's length reached zero)."""
 
     robot: Robot
     space: ParameterSpace
     target: Target
-    duration: float = 10.0
-    transient: float = analysis.DEFAULT_TRANSIENT
-    dt: float = 4e-3
-    integrator: str = "euler"
+    duration: float = protocol.DURATION
+    transient: float = protocol.TRANSIENT
+    dt: float = protocol.SEARCH_DT
+    integrator: str = protocol.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     water: Water = field(default_factory=Water)
     w: float | None = None  # force-length width; None: the robot's rescaled w
+    limit_penalty: float = protocol.LIMIT_PENALTY
 
     def __post_init__(self) -> None:
         if self.fitness not in FITNESS:
             raise InputError(f"fitness must be one of {', '.join(FITNESS)}, got {self.fitness!r}.")
+        validation.at_least("limit_penalty", self.limit_penalty, 0.0)
         validation.positive("duration", self.duration, " s")
         validation.at_least("transient", self.transient, 0.0, " s")
         if self.duration - self.transient < 1.0 / self.frequency - 1e-9:
@@ -93,20 +111,23 @@ class Objective:
 
     def score(self, traj) -> Evaluation:
         """The evaluation of a simulated batch."""
+        error = analysis.trajectory_error(traj, self.target, self.transient, self.frequency)
         window = analysis.analysis_window(traj.time, self.frequency, self.transient)
-        angles = traj.actuated_angles[:, window]
-        error = analysis.kinematic_error(angles, traj.time[window], self.target, self.frequency)
-        error = np.where(traj.ok, error, np.inf)
         centroid = traj.points[:, window].mean(axis=2)
         distance = np.linalg.norm(centroid[:, -1] - centroid[:, 0], axis=-1)
         distance = np.where(traj.ok, distance / self.robot.reference_length, 0.0)
-        error = np.maximum(error, 1e-12)  # a perfect match scores high, not infinite
+        shortest = traj.shortest_muscle_length
+        penalised = np.maximum(error, 1e-12)  # a perfect match scores high, not infinite
+        if self.limit_penalty > 0:
+            on_stop = traj.stop_time.max(axis=1) / self.duration
+            collapsed = (shortest <= 0).any(axis=(1, 2))
+            penalised = penalised + self.limit_penalty * (on_stop + collapsed)
         energy = np.full(error.shape, np.nan)
         if self.fitness == "inverse-error":
-            fitness = 1.0 / error
+            fitness = 1.0 / penalised
         else:
             energy = traj.energy.sum(axis=(1, 2))
             with np.errstate(divide="ignore", invalid="ignore"):
-                fitness = distance / (error * energy)
+                fitness = distance / (penalised * energy)
         fitness = np.where(traj.ok & np.isfinite(fitness), fitness, 0.0)
-        return Evaluation(fitness, error, distance, energy)
+        return Evaluation(fitness, error, distance, energy, traj.stop_time, shortest)

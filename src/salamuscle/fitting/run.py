@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__, analysis, morphology
+from salamuscle import __version__, morphology, protocol
 from salamuscle.errors import InputError
 from salamuscle.fitting.executors import LocalExecutor
 from salamuscle.fitting.objective import FITNESS, Objective
@@ -25,11 +25,6 @@ from salamuscle.fitting.spaces import ParameterSpace, load_space
 from salamuscle.fitting.store import RunStore
 from salamuscle.simulate import INTEGRATORS, MuscleParameters
 from salamuscle.target import Target, target_from_csv, thesis_target
-
-# The search step: first-order at 4 ms ranks fitness like the 0.1 ms reference (Spearman
-# 0.995 over 40 Full-box sets, docs/engine.md) at 5-7 times the speed of the default step.
-SEARCH_DT = 4e-3
-SEARCH_INTEGRATOR = "euler"
 
 
 @dataclass(frozen=True)
@@ -44,18 +39,19 @@ class FitConfig:
     tail: bool = True
     space: str = "full"
     frequency: float = 1.0
-    population: int = 200
-    iterations: int = 200
+    population: int = protocol.POPULATION
+    iterations: int = protocol.ITERATIONS
     optimizer: str = "pso"
     seed: int = 0
-    duration: float = 10.0
-    transient: float = analysis.DEFAULT_TRANSIENT
-    dt: float = SEARCH_DT
-    integrator: str = SEARCH_INTEGRATOR
+    duration: float = protocol.DURATION
+    transient: float = protocol.TRANSIENT
+    dt: float = protocol.SEARCH_DT
+    integrator: str = protocol.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     target: str | None = None
     optimizer_options: dict = field(default_factory=dict)
     w: float | None = None
+    limit_penalty: float = protocol.LIMIT_PENALTY
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -107,6 +103,7 @@ class FitConfig:
             integrator=self.integrator,
             fitness=self.fitness,
             w=self.w,
+            limit_penalty=self.limit_penalty,
         )
         return space, objective
 
@@ -120,6 +117,7 @@ class IterationReport:
     best_fitness: float
     mean_fitness: float
     wall_s: float
+    best_error: float | None = None  # the best set's error (None: not known, resumed)
 
 
 @dataclass(frozen=True)
@@ -187,11 +185,15 @@ def run_fit(
         if not resume:
             store.create_run(name, config.to_dict(), __version__, config.seed)
     store.set_status(name, "running")
+    best_evaluation = store.run(name).best_evaluation if resume else None
     for iteration in range(start, config.iterations):
         began = time.perf_counter()
         unit = optimizer.ask()
         evaluation = executor.evaluate(objective, unit)
         optimizer.tell(unit, -evaluation.fitness)
+        leader = int(np.argmax(evaluation.fitness))
+        if -evaluation.fitness[leader] == optimizer.best_cost:  # the best is of this swarm
+            best_evaluation = evaluation.summary(leader)
         best_params = space.decode(optimizer.best_x[None])
         mean_fitness = float(np.mean(evaluation.fitness))
         wall = time.perf_counter() - began
@@ -204,6 +206,7 @@ def run_fit(
             _params_dict(best_params),
             wall,
             optimizer.checkpoint(),
+            best_evaluation,
         )
         progress(
             IterationReport(
@@ -212,6 +215,7 @@ def run_fit(
                 -optimizer.best_cost,
                 mean_fitness,
                 wall,
+                None if best_evaluation is None else best_evaluation["error"],
             )
         )
         if iteration + 1 < config.iterations and should_stop():

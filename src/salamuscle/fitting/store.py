@@ -1,9 +1,11 @@
 """The run store: one SQLite file holding every fitting run.
 
 Per run: its whole configuration (JSON), the package version, the seed, its status; per
-iteration: best and mean fitness, the best parameters (unit box and physical), wall time;
-and the optimiser's latest checkpoint. An iteration's row and its checkpoint are written
-in one transaction, so a run killed at any moment resumes from a consistent state.
+iteration: best and mean fitness, the best parameters (unit box and physical), wall time,
+the best set's evaluation (its error, time on its joints' stops, shortest muscle lengths;
+NULL in stores written before salamuscle kept it); and the optimiser's latest checkpoint.
+An iteration's row and its checkpoint are written in one transaction, so a run killed at
+any moment resumes from a consistent state.
 
 Several processes may write to one store at once: the database runs in WAL mode, every
 write takes the write lock up front (``BEGIN IMMEDIATE``) and waits up to a minute for it.
@@ -21,9 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
+from salamuscle import protocol
 from salamuscle.errors import InputError
 
-DEFAULT_STORE = "salamuscle-runs.sqlite"
+DEFAULT_STORE = protocol.STORE
 STATUSES = ("running", "stopped", "done")
 
 _SCHEMA = """
@@ -44,6 +47,7 @@ CREATE TABLE IF NOT EXISTS iterations (
     best_unit TEXT NOT NULL,
     best_params TEXT NOT NULL,
     wall_s REAL NOT NULL,
+    best_evaluation TEXT,
     PRIMARY KEY (run, iteration)
 );
 CREATE TABLE IF NOT EXISTS checkpoints (
@@ -57,7 +61,9 @@ CREATE TABLE IF NOT EXISTS checkpoints (
 @dataclass(frozen=True)
 class RunRecord:
     """One run as stored; ``iterations`` done so far, ``best_*`` of the last one (None
-    before the first)."""
+    before the first; ``best_evaluation`` also for stores written before it was kept):
+    ``best_evaluation`` holds the best set's ``error`` and, over its whole simulated run,
+    ``stop_time_s`` per joint and ``shortest_muscle_length_m`` per muscle."""
 
     name: str
     config: dict
@@ -70,6 +76,7 @@ class RunRecord:
     best_fitness: float | None
     best_params: dict | None
     best_unit: list[float] | None
+    best_evaluation: dict | None = None
 
 
 @dataclass(frozen=True)
@@ -96,6 +103,9 @@ class RunStore:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA busy_timeout=60000")
             self._db.executescript(_SCHEMA)
+            columns = {row[1] for row in self._db.execute("PRAGMA table_info(iterations)")}
+            if "best_evaluation" not in columns:  # a store from before it was kept
+                self._db.execute("ALTER TABLE iterations ADD COLUMN best_evaluation TEXT")
         except sqlite3.DatabaseError as exc:
             raise InputError(f"{self.path} is not a salamuscle run store: {exc}.") from None
 
@@ -150,12 +160,15 @@ class RunStore:
         best_params: dict,
         wall_s: float,
         checkpoint: bytes,
+        best_evaluation: dict | None = None,
     ) -> None:
         """Store one iteration's results and the optimiser state after it, atomically."""
         self._write(
             [
                 (
-                    "INSERT OR REPLACE INTO iterations VALUES (?, ?, ?, ?, ?, ?, ?)",
+                    "INSERT OR REPLACE INTO iterations (run, iteration, best_fitness, "
+                    "mean_fitness, best_unit, best_params, wall_s, best_evaluation) "
+                    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
                     (
                         name,
                         int(iteration),
@@ -164,6 +177,7 @@ class RunStore:
                         json.dumps([float(v) for v in best_unit]),
                         json.dumps(best_params),
                         float(wall_s),
+                        None if best_evaluation is None else json.dumps(best_evaluation),
                     ),
                 ),
                 (
@@ -200,8 +214,8 @@ class RunStore:
             known = ", ".join(self.names()) or "none"
             raise InputError(f"no run named {name!r} in {self.path} (runs: {known}).")
         last = self._db.execute(
-            "SELECT iteration, best_fitness, best_params, best_unit FROM iterations "
-            "WHERE run = ? ORDER BY iteration DESC LIMIT 1",
+            "SELECT iteration, best_fitness, best_params, best_unit, best_evaluation "
+            "FROM iterations WHERE run = ? ORDER BY iteration DESC LIMIT 1",
             (name,),
         ).fetchone()
         count = self._db.execute(
@@ -219,6 +233,7 @@ class RunStore:
             best_fitness=None if last is None else last[1],
             best_params=None if last is None else json.loads(last[2]),
             best_unit=None if last is None else json.loads(last[3]),
+            best_evaluation=None if last is None or last[4] is None else json.loads(last[4]),
         )
 
     def runs(self) -> list[RunRecord]:

@@ -15,14 +15,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import animation as mpl_animation
 from matplotlib.cm import ScalarMappable
 from matplotlib.collections import LineCollection
 from matplotlib.colors import LinearSegmentedColormap, Normalize
+from matplotlib.figure import Figure
 
 from salamuscle import validation
 from salamuscle.errors import InputError
@@ -214,7 +212,7 @@ def write_animation(
     writer = _writer(path, play_fps)
     path.parent.mkdir(parents=True, exist_ok=True)
 
-    fig = plt.figure(figsize=FIGSIZE, dpi=dpi)
+    fig = Figure(figsize=FIGSIZE, dpi=dpi)  # outside pyplot: the caller's backend is untouched
     ax = fig.add_axes(AXES_RECT)
     box_w, box_h = AXES_RECT[2] * FIGSIZE[0], AXES_RECT[3] * FIGSIZE[1]
     half_x = 0.5 * VIEW_WIDTH_BL * robot.length
@@ -260,16 +258,13 @@ def write_animation(
 
     centre = _centroids(frames.spine)
     na = frames.muscles.shape[1]
-    try:
-        with writer.saving(fig, str(path), dpi):
-            for k in range(frames.n_frames):
-                spine_line.set_data(frames.spine[k, :, 0], frames.spine[k, :, 1])
-                muscles.set_segments(frames.muscles[k].reshape(2 * na, 2, 2))
-                muscles.set_array(frames.activation[k].reshape(2 * na))
-                ax.set_xlim(centre[k, 0] - half_x, centre[k, 0] + half_x)
-                ax.set_ylim(centre[k, 1] - half_y, centre[k, 1] + half_y)
-                label.set_text(f"t = {frames.time[k]:.2f} s")
-                writer.grab_frame()
-    finally:
-        plt.close(fig)
+    with writer.saving(fig, str(path), dpi):
+        for k in range(frames.n_frames):
+            spine_line.set_data(frames.spine[k, :, 0], frames.spine[k, :, 1])
+            muscles.set_segments(frames.muscles[k].reshape(2 * na, 2, 2))
+            muscles.set_array(frames.activation[k].reshape(2 * na))
+            ax.set_xlim(centre[k, 0] - half_x, centre[k, 0] + half_x)
+            ax.set_ylim(centre[k, 1] - half_y, centre[k, 1] + half_y)
+            label.set_text(f"t = {frames.time[k]:.2f} s")
+            writer.grab_frame()
     return path

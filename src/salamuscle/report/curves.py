@@ -5,28 +5,32 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 
 from salamuscle import joint, muscle
 from salamuscle.emg import LEFT, RIGHT, Stimulation
 
 
-def save_figure(fig, path: Path) -> Path:
-    """Write ``fig`` as PNG at ``path`` (folders created) and close it."""
+def subplots(*grid, figsize: tuple[float, float], layout: str = "constrained", **options):
+    """A figure and its axes, as `matplotlib.pyplot.subplots` makes them but outside pyplot:
+    a `matplotlib.figure.Figure` of its own, so that drawing a report neither needs nor
+    changes the caller's backend (a notebook's, say) and leaves no figure open."""
+    fig = Figure(figsize=figsize, layout=layout)
+    return fig, fig.subplots(*grid, **options)
+
+
+def save_figure(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as PNG at ``path`` (folders created)."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
-    plt.close(fig)
     return path
 
 
 def emg_figure(stimulation: Stimulation, path: Path, title: str = "Reconstructed EMG") -> Path:
     """One panel per joint, right and left stimulation against time (thesis fig 2.16)."""
     n = stimulation.n_joints
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         n, 1, sharex=True, figsize=(8, 1.1 * n + 1), squeeze=False, layout="constrained"
     )
     for j, ax in enumerate(axes[:, 0]):
@@ -48,7 +52,7 @@ def muscle_properties_figure(
     l_norm = np.linspace(0.2, 1.8, 400)
     v_max = muscle.V_MAX_PER_L_OPT * l_opt
     v_norm = np.linspace(-1.0, 1.0, 400)
-    fig, ax = plt.subplots(2, 2, figsize=(10, 7), layout="constrained")
+    fig, ax = subplots(2, 2, figsize=(10, 7), layout="constrained")
     ax[0, 0].plot(l_norm, muscle.passive_force(l_norm * l_opt, f_max, l_opt, w))
     ax[0, 0].set(
         title="passive element", xlabel="l / l_opt", ylabel="F_pe (N)", ylim=(0, 3 * f_max)
@@ -74,7 +78,7 @@ def muscle_properties_figure(
 def w_rescaling_figure(path: Path) -> Path:
     """The robot's w against the real-segmentation joint angle (thesis fig 3.27)."""
     angles = np.linspace(*joint.REAL_ANGLE_RANGE, 200)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     for convention, label in (
         ("thesis", "thesis eq. 3.4 as evaluated"),
         ("strain", "equal normalised stretch"),
@@ -97,7 +101,7 @@ def w_effect_figure(path: Path, w_robot: float | None = None) -> Path:
     """Force-length and passive curves for the animal's and the robot's w (thesis fig 3.28)."""
     w_robot = joint.rescaled_w() if w_robot is None else w_robot
     l_norm = np.linspace(0.2, 1.8, 400)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     for w, style in ((muscle.W_ANIMAL, "-"), (w_robot, "--")):
         ax.plot(
             l_norm,

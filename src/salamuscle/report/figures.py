@@ -7,16 +7,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from salamuscle import muscle
 from salamuscle.analysis import SwimAnalysis
 from salamuscle.emg import LEFT, RIGHT
-from salamuscle.report.curves import save_figure
+from salamuscle.report.curves import save_figure, subplots
 from salamuscle.target import Target
 
 ROBOT_STYLE = {"color": "tab:blue", "marker": "o", "label": "robot"}
@@ -29,7 +25,7 @@ def angles_figure(
     """Obtained and desired angle of every joint against time (thesis fig 4.14); the
     analysis window starts at the dotted line. ``angles``, ``desired`` (T, n) rad."""
     n = angles.shape[1]
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         n, 1, sharex=True, figsize=(8, 1.2 * n + 1), squeeze=False, layout="constrained"
     )
     for j, ax in enumerate(axes[:, 0]):
@@ -60,7 +56,7 @@ def amplitude_figure(
 ) -> Path:
     """Joint amplitude, (max-min)/2, against body position, robot and salamander (the
     target's spread as error bars where known) (thesis fig 4.15)."""
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     _against_animal(
         ax,
         positions_bl,
@@ -78,7 +74,7 @@ def phase_lag_figure(
     """Phase lag of each joint behind the one in front, in cycles, placed between the two
     joints along the body, as the thesis suggested its fig 4.16 should be."""
     mid = 0.5 * (positions_bl[1:] + positions_bl[:-1])
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     _against_animal(
         ax,
         mid,
@@ -105,7 +101,7 @@ def lateral_displacement_figure(
 ) -> Path:
     """Lateral displacement of the points from the snout tip (0) to the tail tip against
     their position (BL), with a reference curve when one is given (thesis fig 4.17)."""
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     ax.plot(positions_bl, result.lateral_displacement_bl, **ROBOT_STYLE)
     if reference is not None:
         ax.plot(positions_bl, reference, **(ANIMAL_STYLE | {"label": reference_label}))
@@ -126,7 +122,7 @@ def timing_figure(positions_bl: np.ndarray, result: SwimAnalysis, path: Path) ->
     4.18): body position on x, time on y; red where the left muscle is longest (its joint
     bent to the right), blue where it is shortest, yellow while it is stimulated."""
     timing = result.timing
-    fig, ax = plt.subplots(figsize=(6, 6), layout="constrained")
+    fig, ax = subplots(figsize=(6, 6), layout="constrained")
     if timing is None:
         ax.text(0.5, 0.5, "muscles were not recorded", ha="center", transform=ax.transAxes)
         return save_figure(fig, path)
@@ -182,7 +178,7 @@ def working_zone_figure(result: SwimAnalysis, w: float, path: Path) -> Path:
     n = lo.shape[0]
     cols = 4
     rows = -(-n // cols)
-    fig, axes = plt.subplots(
+    fig, axes = subplots(
         rows,
         cols,
         figsize=(10, 2.4 * rows + 0.5),
@@ -220,7 +216,7 @@ def energy_figure(result: SwimAnalysis, path: Path) -> Path:
     mean power (W) (thesis fig 4.21)."""
     n = result.energy_j.size
     joints = np.arange(1, n + 1)
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     ax.bar(joints, result.energy_j, color="tab:green")
     ax.axhline(0, color="black", lw=0.8)
     ax.set(

@@ -5,24 +5,21 @@ its fitness history and parameter convergence) and an index over all runs, the t
 from __future__ import annotations
 
 import json
-from dataclasses import replace
 from pathlib import Path
 
 import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 import numpy as np
 
 from salamuscle import __version__
 from salamuscle.errors import InputError
-from salamuscle.report.curves import save_figure
+from salamuscle.output_folder import check_replaceable
+from salamuscle.report.curves import save_figure, subplots
 from salamuscle.report.html import Figure, Section, Table, write_page
 
 
 def fitness_history_figure(history, path: Path) -> Path:
     """Best and mean fitness of the swarm per iteration."""
-    fig, ax = plt.subplots(figsize=(7, 4), layout="constrained")
+    fig, ax = subplots(figsize=(7, 4), layout="constrained")
     ax.plot(history.iteration + 1, history.best_fitness, color="tab:blue", label="best")
     ax.plot(history.iteration + 1, history.mean_fitness, color="tab:grey", label="swarm mean")
     ax.set(xlabel="iteration", ylabel="fitness", title="Fitness history")
@@ -34,7 +31,7 @@ def fitness_history_figure(history, path: Path) -> Path:
 def convergence_figure(history, names: list[str], path: Path) -> Path:
     """The best particle's position in the unit box per iteration, one line per parameter
     (0 and 1 are the bounds of its range)."""
-    fig, ax = plt.subplots(figsize=(8, 4.5), layout="constrained")
+    fig, ax = subplots(figsize=(8, 4.5), layout="constrained")
     cmap = matplotlib.colormaps["viridis"]
     d = history.best_unit.shape[1]
     for k in range(d):
@@ -168,40 +165,51 @@ def index_row(record, metrics: dict) -> dict:
     }
 
 
-def write_run_reports(store, names: list[str], out: Path, progress=lambda text: None) -> Path:
+def write_run_reports(
+    store,
+    names: list[str],
+    out: Path,
+    overwrite: bool = False,
+    animation: bool = True,
+    progress=lambda text: None,
+) -> Path:
     """Write ``out/<name>/`` (the swim results and report of each run's best parameters,
-    re-simulated at the default step, with the run's history) for every name, and
-    ``out/index.html`` over them. Returns the index path."""
+    re-simulated at the default step, with the run's history; its animation unless
+    ``animation`` is off) for every name, and ``out/index.html`` over them. Returns the
+    index path. A run's folder holding an earlier report is only replaced with
+    ``overwrite``; every name and folder is checked first."""
     from salamuscle.fitting.run import FitConfig
-    from salamuscle.simulate import DEFAULT_DT, DEFAULT_INTEGRATOR
-    from salamuscle.swim import prepare_swim, run_swim
+    from salamuscle.swim import RESULT_MARKER, prepare_swim, run_swim
 
+    out = Path(out)
     records = [store.run(name) for name in names]  # unknown names fail before any work
     for record in records:
         if record.best_unit is None:
             raise InputError(f"run {record.name!r} has no finished iteration to report.")
+        check_replaceable(out / record.name, RESULT_MARKER, overwrite, "a report")
     rows = []
     for record in records:
         progress(f"{record.name}: simulating the best parameters")
         config = FitConfig.from_dict(record.config)
         space, objective = config.build()
-        params = space.decode(np.array([record.best_unit]))
-        run_dir = out / record.name
-        at_default = replace(objective, dt=DEFAULT_DT, integrator=DEFAULT_INTEGRATOR)
-        resimulated = float(at_default.evaluate(np.array([record.best_unit])).error[0])
-        section = fit_section(
-            record, store.history(record.name), space.names, run_dir / "figures", resimulated
-        )
         setup = prepare_swim(
             objective.robot,
-            params,
+            space.decode(np.array([record.best_unit])),
             config.frequency,
             config.duration,
             water=objective.water,
             target=objective.target,
             transient=config.transient,
+            animation=animation,
             w=config.w,
+            params_source=f"the best of run {record.name}",
         )
-        result = run_swim(setup, run_dir, overwrite=True, extra_sections=(section,))
+        history = store.history(record.name)
+
+        def sections(folder, swum, record=record, history=history, space=space):
+            # The default step's error on the page is the swim's own (metrics.json's).
+            return [fit_section(record, history, space.names, folder / "figures", swum.error)]
+
+        result = run_swim(setup, out / record.name, overwrite=True, extra_sections=sections)
         rows.append(index_row(record, result.result.metrics()))
     return write_index(rows, out / "index.html")

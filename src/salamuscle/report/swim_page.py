@@ -151,9 +151,10 @@ def write_swim_report(
             f"Robot {setup.robot.name}, reconstructed EMG at {setup.frequency:g} Hz, "
             f"{setup.duration:g} s with steps of {setup.dt * 1e3:g} ms; analysed over "
             f"{result.window_start_s:g}-{result.window_end_s:g} s ({result.n_cycles} cycles). "
-            f"Target: {setup.target.source}.",
+            f"Target: {setup.target.source}. Muscle parameters: {setup.params_source}.",
             "U/V is the slip ratio, which the thesis called efficiency; the salamander's "
             f"{LITERATURE_FROUDE} compares with the Froude efficiency row.",
+            *(f"Warning: {note}" for note in result.limit_warnings()),
         ],
         tables=[parameter_table(p.f_max[0], p.l_opt[0], p.r[0], float(p.time_lag[0]))],
     )

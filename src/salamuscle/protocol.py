@@ -1,0 +1,15 @@
+"""The thesis' fitting protocol in numbers (MODEL.md section 6, thesis 4.3-4.4), and the
+search settings this project chose: written once here, read by the fitting API, the
+command line and the campaigns. A light module (no numerical imports), so the command line
+can show these defaults without loading the engine."""
+
+POPULATION = 200  # particles per iteration
+ITERATIONS = 200
+DURATION = 10.0  # s simulated per particle
+TRANSIENT = 5.0  # s; the error is measured from here on
+# The search step: first-order at 4 ms ranks fitness like the 0.1 ms reference (Spearman
+# 0.995 over 40 Full-box sets, docs/engine.md) at 5-7 times the speed of the default step.
+SEARCH_DT = 4e-3  # s
+SEARCH_INTEGRATOR = "euler"
+LIMIT_PENALTY = 0.0  # the thesis' error, with no penalty for joint stops or slack muscles
+STORE = "salamuscle-runs.sqlite"  # the run store's file, in the working folder
