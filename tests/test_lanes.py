@@ -14,6 +14,7 @@ FIELDS = {
     "ENERGY_RATE": 2, "ENERGY": 2, "F_MAX": 1, "L_OPT": 1, "ARM_R": 1, "WAVE_AMP": 1,
     "WAVE_PHASE": 1, "POINT_X": 1, "POINT_Y": 1, "BASE": 15, "VB": 15, "VB_EVAL": 3,
     "BASE_ACC": 3, "STOP_TIME": 1, "THETA_MIN": 1, "THETA_MAX": 1,
+    "TAU_CMD": 1, "TAU_NEXT": 1, "T_SWITCH": 1, "TAU_APPLIED": 1, "TAU_STEP": 1,
 }  # fmt: skip
 
 

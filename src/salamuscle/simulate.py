@@ -36,6 +36,7 @@ MODES = {
     "passive": engine.MODE_MUSCLE,
     "prescribed": engine.MODE_PRESCRIBED,
     "pd": engine.MODE_PD,
+    "torque": engine.MODE_TORQUE,
 }
 
 
@@ -294,13 +295,20 @@ def pack_links(robot: Robot, water: Water) -> np.ndarray:
 
 
 def pack_joints(
-    robot: Robot, joint_damping: float = 0.0, limits: JointLimits | None = None
+    robot: Robot,
+    joint_damping: float = 0.0,
+    limits: JointLimits | None = None,
+    motor_armature: float = 0.0,
 ) -> np.ndarray:
-    """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`)."""
+    """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`); ``motor_armature``
+    (kg*m^2) is on the actuated joints only."""
     limits = JointLimits() if limits is None else limits
     n_links = len(links(robot))
     table = np.zeros((n_links - 1, forces.JOINT_COLUMNS))
     table[:, forces.JOINT_DAMPING] = joint_damping
+    table[: robot.n_joints, forces.JOINT_ARMATURE] = float(
+        validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2")
+    )
     table[: robot.n_joints, forces.JOINT_REST_LENGTH] = robot.segment_lengths
     if robot.tail is not None:
         table[robot.n_joints :, forces.JOINT_STIFFNESS] = robot.tail.stiffness
@@ -350,6 +358,8 @@ def simulate(
     initial_angles: ArrayLike | None = None,
     initial_velocities: ArrayLike | None = None,
     initial_head_velocity: ArrayLike | None = None,
+    initial_head_pose: ArrayLike | None = None,
+    joint_torques: ArrayLike | None = None,
     initial_activation: float = 0.0,
     record_interval: float = DEFAULT_RECORD_INTERVAL,
     record_muscles: bool = True,
@@ -360,6 +370,7 @@ def simulate(
     clamp_energy: bool = True,
     joint_damping: float = 0.0,
     joint_limits: JointLimits | None = None,
+    motor_armature: float = 0.0,
     integrator: str = DEFAULT_INTEGRATOR,
 ) -> Trajectory:
     """Simulate ``robot`` swimming for ``duration`` s with steps of ``dt`` s.
@@ -369,18 +380,24 @@ def simulate(
     ``"prescribed"`` (actuated joints follow ``wave`` exactly; only the head's free motion
     and the passive tail are solved; torques are the ones that motion takes) or ``"pd"``
     (a PD position controller with gains ``pd_gains`` = (N*m/rad, N*m*s/rad) tracks ``wave``,
-    as the robot's motors do). ``params`` holds P sets of muscle parameters (default: the
+    as the robot's motors do) or ``"torque"`` (every actuated joint driven by its torque of
+    ``joint_torques``, N*m, (n_actuated,) or (P, n_actuated), held over the run: what
+    `salamuscle.Plant` steps with). ``params`` holds P sets of muscle parameters (default: the
     thesis' robot test values); every set is simulated in one compiled call, its muscles
     driven by the stimulation delayed by its own ``time_lag``: u(t - time_lag) (the only
     place a lag is applied; the trajectory records the delayed stimulation). Initial joint
     angles/velocities: (n_joints_all,) or (P, n_joints_all), rad and rad/s; the body starts
-    with its snout at the origin heading along +x, its head moving at
+    with its snout at ``initial_head_pose`` (x, y in m, heading in rad; default the origin,
+    heading along +x), its head moving at
     ``initial_head_velocity`` (x', y' in m/s, heading rate in rad/s); by default the head
     moves so that the whole body has no momentum, as one set moving in still water.
     ``w`` defaults to the robot's rescaled w (thesis eq. 3.4). ``velocity``: ``"analytic"``
     or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``;
     ``energy_model``: a name of `salamuscle.energy.MODELS` or None. ``joint_limits``: the
-    mechanical stops (`JointLimits`, default +-90 degrees). ``integrator``:
+    mechanical stops (`JointLimits`, default +-90 degrees). ``motor_armature`` (kg*m^2,
+    default 0 as in the thesis' Webots model): the rotor inertia of a motor seen through its
+    gearbox, added to each actuated joint's inertia (the robot's modules have one).
+    ``integrator``:
     ``"bdf2"`` (the linearly implicit BDF2: second order, one articulated-body solve per
     step; the default), ``"extrapolated"`` (Richardson-extrapolated Euler: second order,
     three solves per step) or ``"euler"`` (first order, one solve per step).
@@ -409,8 +426,8 @@ def simulate(
         robot,
         float(validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")),
         joint_limits,
+        motor_armature,
     )
-    nj = joint_table.shape[0]
     w = rescaled_w() if w is None else float(validation.positive("w", w))
     if velocity not in ("analytic", "finite-difference"):
         raise InputError(f"velocity must be 'analytic' or 'finite-difference', got {velocity!r}.")
@@ -430,6 +447,14 @@ def simulate(
     stim_kind, onsets, duty, amplitude, frequency, table, table_t0 = _pack_stimulation(
         mode, stimulation, robot, n_steps, dt, float(params.time_lag.max())
     )
+    torque_in = np.zeros((n_sets, na, 4))
+    torque_in[:, :, batch.TORQUE_SWITCH] = np.inf
+    if mode == "torque":
+        if joint_torques is None:
+            raise InputError("mode 'torque' needs joint_torques (N*m, one per actuated joint).")
+        held = _per_set("joint torques", joint_torques, n_sets, na, " N*m")
+        torque_in[:, :, batch.TORQUE_CMD] = held
+        torque_in[:, :, batch.TORQUE_APPLIED] = held
     if mode in ("prescribed", "pd"):
         if wave is None:
             raise InputError(f"mode {mode!r} needs a joint wave (wave=JointWave(...)).")
@@ -449,106 +474,37 @@ def simulate(
     )
     gains = np.tile([kp, kd], (na, 1))
 
-    q0 = np.zeros((n_sets, 3 + nj))
-    v0 = np.zeros((n_sets, 3 + nj))
-    if initial_angles is not None:
-        q0[:, 3:] = _per_set("initial joint angles", initial_angles, n_sets, nj, " rad")
-        if np.any(np.abs(q0[:, 3:]) >= math.pi / 2):
-            raise InputError("initial joint angles must lie within (-pi/2, pi/2) rad.")
-    if initial_velocities is not None:
-        v0[:, 3:] = _per_set("initial joint velocities", initial_velocities, n_sets, nj, " rad/s")
-    if mode == "prescribed":
-        q0[:, 3 : 3 + na], v0[:, 3 : 3 + na] = wave.angles_and_rates(0.0)
-    if initial_head_velocity is not None:
-        v0[:, :3] = _per_set(
-            "initial head velocity", initial_head_velocity, n_sets, 3, " (m/s, m/s, rad/s)"
-        )
-    else:
-        for p in range(n_sets):
-            v0[p, :3] = _still_water_head_velocity(link_table, q0[p], v0[p, 3:])
+    q0, v0 = _initial_state(
+        link_table,
+        na,
+        n_sets,
+        initial_head_pose,
+        initial_angles,
+        initial_velocities,
+        initial_head_velocity,
+        wave if mode == "prescribed" else None,
+    )
     a0 = np.full(
         (n_sets, na, 2),
         float(validation.in_closed("initial activation", initial_activation, 0.0, 1.0)),
     )
 
-    recorded_steps = np.arange(0, n_steps + 1, record_every)
-    if recorded_steps[-1] != n_steps:
-        recorded_steps = np.append(recorded_steps, n_steps)
-    n_rec = recorded_steps.size
-    n_links = link_table.shape[0]
-    tm = n_rec if record_muscles else 0
-    out = {
-        "time": recorded_steps * dt,
-        "base": np.zeros((n_sets, n_rec, 3)),
-        "base_vel": np.zeros((n_sets, n_rec, 3)),
-        "theta": np.zeros((n_sets, n_rec, nj)),
-        "thetad": np.zeros((n_sets, n_rec, nj)),
-        "points": np.zeros((n_sets, n_rec, n_links + 1, 2)),
-        "stim": np.zeros((n_sets, tm, na, 2)),
-        "act": np.zeros((n_sets, tm, na, 2)),
-        "len": np.zeros((n_sets, tm, na, 2)),
-        "vel": np.zeros((n_sets, tm, na, 2)),
-        "force": np.zeros((n_sets, tm, na, 2)),
-        "torque": np.zeros((n_sets, n_rec, nj)),
-        "erate": np.zeros((n_sets, tm, na, 2)),
-        "energy": np.zeros((n_sets, na, 2)),
-        "stop_time": np.zeros((n_sets, nj)),
-        "angle_range": np.zeros((n_sets, nj, 2)),
-        "ok": np.zeros(n_sets, dtype=np.bool_),
-    }
-    muscles = np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2))
-    iset = np.zeros(batch.I_COUNT, dtype=np.int64)
-    iset[batch.I_MODE] = MODES[mode]
-    iset[batch.I_STIM] = stim_kind
-    iset[batch.I_INTEGRATOR] = INTEGRATORS[integrator]
-    iset[batch.I_EULER_ACTIVATION] = activation == "euler"
-    iset[batch.I_VELOCITY_FD] = velocity == "finite-difference"
-    iset[batch.I_ENERGY_MODEL] = -1 if energy_model is None else MODELS[energy_model]
-    iset[batch.I_CLAMP] = bool(clamp_energy)
-    iset[batch.I_N_STEPS] = n_steps
-    iset[batch.I_RECORD_EVERY] = record_every
-    fset = np.zeros(batch.F_COUNT)
-    fset[batch.F_DT] = dt
-    fset[batch.F_W] = w
-    fset[batch.F_V_REL] = V_MAX_PER_L_OPT
-    fset[batch.F_AMPLITUDE] = amplitude
-    fset[batch.F_FREQUENCY] = frequency
-    fset[batch.F_WAVE_FREQUENCY] = wave_frequency
-    fset[batch.F_SLOW_FRACTION] = SLOW_FIBRE_FRACTION
-    fset[batch.F_TABLE_T0] = table_t0
-    fset[batch.F_TABLE_DT] = dt
-    engine.rollout(
-        link_table,
-        joint_table,
-        muscles,
-        params.time_lag,
-        wave_arr,
-        onsets,
-        duty,
-        table,
-        gains,
-        q0,
-        v0,
-        a0,
-        iset,
-        fset,
-        out["base"],
-        out["base_vel"],
-        out["theta"],
-        out["thetad"],
-        out["points"],
-        out["stim"],
-        out["act"],
-        out["len"],
-        out["vel"],
-        out["force"],
-        out["torque"],
-        out["erate"],
-        out["energy"],
-        out["stop_time"],
-        out["angle_range"],
-        out["ok"],
+    call = EngineCall(
+        links=link_table,
+        joints=joint_table,
+        muscles=np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2)),
+        time_lag=params.time_lag,
+        wave=wave_arr,
+        onsets=onsets,
+        duty=duty,
+        table=table,
+        gains=gains,
+        iset=_int_settings(
+            mode, stim_kind, integrator, activation, velocity, energy_model, clamp_energy
+        ),
+        fset=_float_settings(dt, w, amplitude, frequency, wave_frequency, table_t0),
     )
+    out = call.run(q0, v0, a0, torque_in, n_steps, record_every, record_muscles)
     # A set that blew up went on from rest and may have blown up again: its extremes mean
     # nothing.
     out["stop_time"][~out["ok"]] = np.nan
@@ -589,6 +545,226 @@ def simulate(
         ok=out["ok"],
         inputs=inputs,
     )
+
+
+@dataclass(frozen=True)
+class EngineCall:
+    """Everything one `engine.rollout` takes but the state and the record's length: the
+    packed robot, parameters, stimulation, wave and settings. `simulate` makes one and runs
+    it once; `salamuscle.Plant` makes one and runs it step after step."""
+
+    links: np.ndarray
+    joints: np.ndarray
+    muscles: np.ndarray
+    time_lag: np.ndarray
+    wave: np.ndarray
+    onsets: np.ndarray
+    duty: np.ndarray
+    table: np.ndarray
+    gains: np.ndarray
+    iset: np.ndarray
+    fset: np.ndarray
+
+    def run(
+        self,
+        q0: np.ndarray,
+        v0: np.ndarray,
+        a0: np.ndarray,
+        torque_in: np.ndarray,
+        n_steps: int,
+        record_every: int,
+        record_muscles: bool,
+    ) -> dict[str, np.ndarray]:
+        """The engine's records of ``n_steps`` steps from the state (``q0``, ``v0``, ``a0``)
+        with the torque mode's motors ``torque_in`` (P, n_actuated, 4: command, next
+        command, its switch time, applied torque; the command and the applied torque are
+        updated in place to their values at the end): every ``record_every`` steps and the
+        last, by name (``time`` in s from the start)."""
+        n_sets, na = self.muscles.shape[:2]
+        nj = self.joints.shape[0]
+        recorded_steps = np.arange(0, n_steps + 1, record_every)
+        if recorded_steps[-1] != n_steps:
+            recorded_steps = np.append(recorded_steps, n_steps)
+        n_rec = recorded_steps.size
+        tm = n_rec if record_muscles else 0
+        out = {
+            "time": recorded_steps * self.fset[batch.F_DT],
+            "base": np.zeros((n_sets, n_rec, 3)),
+            "base_vel": np.zeros((n_sets, n_rec, 3)),
+            "theta": np.zeros((n_sets, n_rec, nj)),
+            "thetad": np.zeros((n_sets, n_rec, nj)),
+            "points": np.zeros((n_sets, n_rec, self.links.shape[0] + 1, 2)),
+            "stim": np.zeros((n_sets, tm, na, 2)),
+            "act": np.zeros((n_sets, tm, na, 2)),
+            "len": np.zeros((n_sets, tm, na, 2)),
+            "vel": np.zeros((n_sets, tm, na, 2)),
+            "force": np.zeros((n_sets, tm, na, 2)),
+            "torque": np.zeros((n_sets, n_rec, nj)),
+            "erate": np.zeros((n_sets, tm, na, 2)),
+            "energy": np.zeros((n_sets, na, 2)),
+            "stop_time": np.zeros((n_sets, nj)),
+            "angle_range": np.zeros((n_sets, nj, 2)),
+            "ok": np.zeros(n_sets, dtype=np.bool_),
+        }
+        iset = self.iset.copy()
+        iset[batch.I_N_STEPS] = n_steps
+        iset[batch.I_RECORD_EVERY] = record_every
+        engine.rollout(
+            self.links,
+            self.joints,
+            self.muscles,
+            self.time_lag,
+            self.wave,
+            torque_in,
+            self.onsets,
+            self.duty,
+            self.table,
+            self.gains,
+            q0,
+            v0,
+            a0,
+            iset,
+            self.fset,
+            out["base"],
+            out["base_vel"],
+            out["theta"],
+            out["thetad"],
+            out["points"],
+            out["stim"],
+            out["act"],
+            out["len"],
+            out["vel"],
+            out["force"],
+            out["torque"],
+            out["erate"],
+            out["energy"],
+            out["stop_time"],
+            out["angle_range"],
+            out["ok"],
+        )
+        return out
+
+
+def _int_settings(
+    mode, stim_kind, integrator, activation, velocity, energy_model, clamp_energy
+) -> np.ndarray:
+    iset = np.zeros(batch.I_COUNT, dtype=np.int64)
+    iset[batch.I_MODE] = MODES[mode]
+    iset[batch.I_STIM] = stim_kind
+    iset[batch.I_INTEGRATOR] = INTEGRATORS[integrator]
+    iset[batch.I_EULER_ACTIVATION] = activation == "euler"
+    iset[batch.I_VELOCITY_FD] = velocity == "finite-difference"
+    iset[batch.I_ENERGY_MODEL] = -1 if energy_model is None else MODELS[energy_model]
+    iset[batch.I_CLAMP] = bool(clamp_energy)
+    return iset
+
+
+def _float_settings(
+    dt, w, amplitude, frequency, wave_frequency, table_t0, motor_time_constant=0.0
+) -> np.ndarray:
+    fset = np.zeros(batch.F_COUNT)
+    if motor_time_constant > 0:
+        decay = math.exp(-dt / motor_time_constant)
+        fset[batch.F_MOTOR_DECAY] = decay
+        fset[batch.F_MOTOR_MEAN] = motor_time_constant / dt * (1.0 - decay)
+    fset[batch.F_DT] = dt
+    fset[batch.F_W] = w
+    fset[batch.F_V_REL] = V_MAX_PER_L_OPT
+    fset[batch.F_AMPLITUDE] = amplitude
+    fset[batch.F_FREQUENCY] = frequency
+    fset[batch.F_WAVE_FREQUENCY] = wave_frequency
+    fset[batch.F_SLOW_FRACTION] = SLOW_FIBRE_FRACTION
+    fset[batch.F_TABLE_T0] = table_t0
+    fset[batch.F_TABLE_DT] = dt
+    return fset
+
+
+def _initial_state(
+    link_table, na, n_sets, head_pose, angles, velocities, head_velocity, wave
+) -> tuple[np.ndarray, np.ndarray]:
+    """(q0, v0), each (P, 3 + n_joints_all): head pose and joint angles, head velocity (in
+    the world) and joint rates, checked; with a prescribed ``wave`` its start. Without a
+    head velocity, the one that leaves the body without momentum (still water)."""
+    nj = link_table.shape[0] - 1
+    q0 = np.zeros((n_sets, 3 + nj))
+    v0 = np.zeros((n_sets, 3 + nj))
+    if head_pose is not None:
+        q0[:, :3] = _per_set("initial head pose", head_pose, n_sets, 3, " (m, m, rad)")
+    if angles is not None:
+        q0[:, 3:] = _per_set("initial joint angles", angles, n_sets, nj, " rad")
+        if np.any(np.abs(q0[:, 3:]) >= math.pi / 2):
+            raise InputError("initial joint angles must lie within (-pi/2, pi/2) rad.")
+    if velocities is not None:
+        v0[:, 3:] = _per_set("initial joint velocities", velocities, n_sets, nj, " rad/s")
+    if wave is not None:
+        q0[:, 3 : 3 + na], v0[:, 3 : 3 + na] = wave.angles_and_rates(0.0)
+    if head_velocity is not None:
+        v0[:, :3] = _per_set(
+            "initial head velocity", head_velocity, n_sets, 3, " (m/s, m/s, rad/s)"
+        )
+    else:
+        for p in range(n_sets):
+            v0[p, :3] = _still_water_head_velocity(link_table, q0[p], v0[p, 3:])
+    return q0, v0
+
+
+def simulate_inputs_for_torque(
+    robot: Robot,
+    n_sets: int,
+    *,
+    water: Water | None,
+    dt: float,
+    integrator: str,
+    joint_damping: float,
+    joint_limits: JointLimits | None,
+    motor_armature: float,
+    motor_time_constant: float,
+    initial_angles: ArrayLike | None,
+    initial_velocities: ArrayLike | None,
+) -> tuple[EngineCall, np.ndarray, np.ndarray]:
+    """The engine call of the torque mode for ``n_sets`` copies of ``robot``, motors of
+    ``motor_time_constant`` s (what `salamuscle.Plant` steps with), and its initial state
+    (q0, v0), checked as `simulate` checks them."""
+    if integrator not in INTEGRATORS:
+        raise InputError(f"integrator must be one of {', '.join(INTEGRATORS)}, got {integrator!r}.")
+    water = Water() if water is None else water
+    na = robot.n_joints
+    link_table = pack_links(robot, water)
+    joint_table = pack_joints(
+        robot,
+        float(validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")),
+        joint_limits,
+        motor_armature,
+    )
+    stim_kind, onsets, duty, amplitude, frequency, table, table_t0 = _pack_stimulation(
+        "torque", None, robot, 0, dt, 0.0
+    )
+    params = MuscleParameters.uniform(na, n_sets=n_sets)  # no muscles act in this mode
+    call = EngineCall(
+        links=link_table,
+        joints=joint_table,
+        muscles=np.ascontiguousarray(np.stack([params.f_max, params.l_opt, params.r], axis=2)),
+        time_lag=params.time_lag,
+        wave=np.zeros((n_sets, na, 2)),
+        onsets=onsets,
+        duty=duty,
+        table=table,
+        gains=np.zeros((na, 2)),
+        iset=_int_settings("torque", stim_kind, integrator, "exact", "analytic", None, True),
+        fset=_float_settings(
+            dt,
+            rescaled_w(),
+            amplitude,
+            frequency,
+            1.0,
+            table_t0,
+            float(validation.at_least("motor time constant", motor_time_constant, 0.0, " s")),
+        ),
+    )
+    q0, v0 = _initial_state(
+        link_table, na, n_sets, None, initial_angles, initial_velocities, None, None
+    )
+    return call, q0, v0
 
 
 def _still_water_head_velocity(links: np.ndarray, q: np.ndarray, thetad: np.ndarray):

@@ -1,5 +1,6 @@
-"""The compiled, batched simulator (numba). It imports only the muscle, energy and EMG
-kernels: robots and parameters reach it packed into flat arrays by `salamuscle.simulate`."""
+"""The compiled, batched simulator (numba). It imports only the muscle, joint, wave, energy
+and EMG kernels: robots and parameters reach it packed into flat arrays by
+`salamuscle.simulate`."""
 
 from salamuscle.engine.batch import (
     INTEGRATOR_BDF2,
@@ -16,7 +17,7 @@ from salamuscle.engine.dynamics import (
     energy_momentum,
     generalized_accelerations,
 )
-from salamuscle.engine.forces import MODE_MUSCLE, MODE_PD, MODE_PRESCRIBED
+from salamuscle.engine.forces import MODE_MUSCLE, MODE_PD, MODE_PRESCRIBED, MODE_TORQUE
 
 __all__ = [
     "BLOCK",
@@ -27,6 +28,7 @@ __all__ = [
     "MODE_MUSCLE",
     "MODE_PD",
     "MODE_PRESCRIBED",
+    "MODE_TORQUE",
     "STIM_BURSTS",
     "STIM_TABLE",
     "accelerations",

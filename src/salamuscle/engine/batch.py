@@ -26,13 +26,16 @@ from numba import njit, prange
 
 from salamuscle.engine.dynamics import LINK_LENGTH, accelerations, joint_rotations
 from salamuscle.engine.forces import (
+    JOINT_ARMATURE,
     JOINT_LIMIT,
     JOINT_REST_LENGTH,
     MODE_MUSCLE,
     MODE_PRESCRIBED,
+    MODE_TORQUE,
     activate,
     energy_rates,
     joint_torques,
+    motor_step,
     stimulate,
 )
 from salamuscle.engine.lanes import (
@@ -70,7 +73,11 @@ from salamuscle.engine.lanes import (
     STIFF,
     STIM,
     STOP_TIME,
+    T_SWITCH,
     TAU,
+    TAU_APPLIED,
+    TAU_CMD,
+    TAU_NEXT,
     TAU_OUT,
     TAU_PHYS,
     TH_EVAL,
@@ -120,8 +127,14 @@ I_COUNT = 9
     F_SLOW_FRACTION,
     F_TABLE_T0,
     F_TABLE_DT,
-) = range(9)
-F_COUNT = 9
+    F_MOTOR_DECAY,
+    F_MOTOR_MEAN,
+) = range(11)
+F_COUNT = 11
+# The torque mode's input per particle and joint: the command, the next command, its switch
+# time (s from the call's start) and the applied torque; columns 0 and 3 come back as they
+# are at the end, for the next call.
+TORQUE_CMD, TORQUE_NEXT, TORQUE_SWITCH, TORQUE_APPLIED = range(4)
 
 
 # Largest disagreement between the full step and the two half steps, as a fraction of
@@ -260,10 +273,12 @@ def _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _linearise(arena, lane, nj, hat):
+def _linearise(arena, lane, joints, nj, hat):
     """The joint torque at the new state (`TAU`), linearised about the evaluated one, and
-    the armature beta d + beta^2 k of the implicit terms."""
+    the armature: the motor's reflected inertia plus beta d + beta^2 k of the implicit
+    terms."""
     for i in range(1, nj + 1):
+        armature = joints[i - 1, JOINT_ARMATURE]
         for b in range(LANES):
             beta = lane[lane_at(L_BETA) + b]
             th_hat = arena[at(i, THETA + hat) + b]
@@ -276,7 +291,7 @@ def _linearise(arena, lane, nj, hat):
                 - stiff * predicted
                 - damp * (thd_hat - arena[at(i, THD_EVAL) + b])
             )
-            arena[at(i, ARMATURE) + b] = beta * damp + beta * beta * stiff
+            arena[at(i, ARMATURE) + b] = armature + beta * damp + beta * beta * stiff
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -493,7 +508,9 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _load_block(arena, lane, p_first, n_particles, joints, muscles, time_lag, wave_in, q0, v0, a0):
+def _load_block(
+    arena, lane, p_first, n_particles, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0
+):
     """The initial state and parameters of the block's particles into slots START and
     PREV (lanes past the last particle repeat it)."""
     nj = joints.shape[0]
@@ -519,6 +536,10 @@ def _load_block(arena, lane, p_first, n_particles, joints, muscles, time_lag, wa
             arena[at(i, ARM_R) + b] = r
             arena[at(i, WAVE_AMP) + b] = wave_in[p, j, 0]
             arena[at(i, WAVE_PHASE) + b] = wave_in[p, j, 1]
+            arena[at(i, TAU_CMD) + b] = torque_in[p, j, TORQUE_CMD]
+            arena[at(i, TAU_NEXT) + b] = torque_in[p, j, TORQUE_NEXT]
+            arena[at(i, T_SWITCH) + b] = torque_in[p, j, TORQUE_SWITCH]
+            arena[at(i, TAU_APPLIED) + b] = torque_in[p, j, TORQUE_APPLIED]
             for s in range(2):
                 arena[at(i, ACT + 2 * START + s) + b] = a0[p, j, s]
             # The muscle lengths before the first step, for finite-difference velocities.
@@ -566,6 +587,7 @@ def rollout(
     muscles,
     time_lag,
     wave_in,
+    torque_in,
     onsets,
     duty,
     table,
@@ -664,7 +686,18 @@ def rollout(
         arena = new_arena(n_links)
         lane = np.zeros(LANE_ROWS * BLOCK)
         _load_block(
-            arena, lane, p_first, n_particles, joints, muscles, time_lag, wave_in, q0, v0, a0
+            arena,
+            lane,
+            p_first,
+            n_particles,
+            joints,
+            muscles,
+            time_lag,
+            wave_in,
+            torque_in,
+            q0,
+            v0,
+            a0,
         )
         ok = np.ones(BLOCK, dtype=np.bool_)
         failed_at = np.full(BLOCK, n_rec, dtype=np.int64)
@@ -703,6 +736,8 @@ def rollout(
                     rec += 1
                 if k == n_steps:
                     break
+            if mode == MODE_TORQUE and k < n_steps:
+                motor_step(arena, na, k * dt, dt, fset[F_MOTOR_DECAY], fset[F_MOTOR_MEAN])
             if integrator == INTEGRATOR_BDF2:
                 _bdf2_predict(arena, lane, nj, dt)
             for stage in range(stages.shape[0]):
@@ -745,7 +780,7 @@ def rollout(
                     clamp,
                     energy_h,
                 )
-                _linearise(arena, lane, nj, hat)
+                _linearise(arena, lane, joints, nj, hat)
                 accelerations(links, prescribed, arena)
                 if prescribed_mode:
                     _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
@@ -778,6 +813,9 @@ def rollout(
             for j in range(na):
                 for s in range(2):
                     out_energy[p, j, s] = arena[at(j + 1, ENERGY + s) + b]
+                if mode == MODE_TORQUE:
+                    torque_in[p, j, TORQUE_CMD] = arena[at(j + 1, TAU_CMD) + b]
+                    torque_in[p, j, TORQUE_APPLIED] = arena[at(j + 1, TAU_APPLIED) + b]
             for j in range(nj):
                 out_stop_time[p, j] = arena[at(j + 1, STOP_TIME) + b]
                 out_angle_range[p, j, 0] = arena[at(j + 1, THETA_MIN) + b]

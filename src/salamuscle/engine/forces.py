@@ -30,7 +30,12 @@ from salamuscle.engine.lanes import (
     LENGTH_PREV,
     STIFF,
     STIM,
+    T_SWITCH,
+    TAU_APPLIED,
+    TAU_CMD,
+    TAU_NEXT,
     TAU_PHYS,
+    TAU_STEP,
     TH_EVAL,
     THD_EVAL,
     VELOCITY,
@@ -52,10 +57,11 @@ from salamuscle.muscle import (
 from salamuscle.vecmath import ERROR_MODEL, FASTMATH
 from salamuscle.wave import joint_wave_kernel
 
-MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD = 0, 1, 2
+MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD, MODE_TORQUE = 0, 1, 2, 3
 JOINT_STIFFNESS, JOINT_DAMPING, JOINT_REST_LENGTH, JOINT_LIMIT, JOINT_LIMIT_STIFFNESS = range(5)
 JOINT_LIMIT_DAMPING = 5
-JOINT_COLUMNS = 6
+JOINT_ARMATURE = 6  # kg*m^2: a motor's rotor inertia seen through its gearbox
+JOINT_COLUMNS = 7
 
 
 # Inside loops over lanes every call is inlined (`inline="always"` on the kernels): numba
@@ -111,7 +117,8 @@ def joint_torques(mode, joints, gains, n_muscle_joints, arena, lane, w, v_rel, t
     """Joint torques (`TAU_PHYS`) at the evaluated joint state (`TH_EVAL`, `THD_EVAL`, with
     its `joint_rotations`) and activation (`ACT_EVAL`), and the damping (`DAMP`) and
     stiffness (`STIFF`) treated implicitly: springs, dampers, stops, and the muscles (their
-    lengths, velocities and forces are kept) or the PD controller. With ``use_fd`` the
+    lengths, velocities and forces are kept), the PD controller or the motors' torques
+    (`TAU_STEP`, the torque mode). With ``use_fd`` the
     muscle velocities are finite differences of the lengths over the stage's beta."""
     for j in range(joints.shape[0]):
         r_ = j + 1
@@ -177,6 +184,10 @@ def joint_torques(mode, joints, gains, n_muscle_joints, arena, lane, w, v_rel, t
                 k_muscle = -joint_torque_kernel(-rate * dl_dl, rate * dr_dl, r)
                 arena[at(r_, STIFF) + b] += k_muscle if k_muscle > 0.0 else 0.0
                 arena[at(r_, DAMP) + b] -= joint_torque_kernel(rate * dl_dv, -rate * dr_dv, r)
+    elif mode == MODE_TORQUE:  # the motors' torques: explicit, nothing to linearise
+        for j in range(n_muscle_joints):
+            for b in range(LANES):
+                arena[at(j + 1, TAU_PHYS) + b] += arena[at(j + 1, TAU_STEP) + b]
     elif mode == MODE_PD:
         for j in range(n_muscle_joints):
             r_ = j + 1
@@ -189,6 +200,24 @@ def joint_torques(mode, joints, gains, n_muscle_joints, arena, lane, w, v_rel, t
                 ) + gains[j, 1] * (target_rate - arena[at(r_, THD_EVAL) + b])
                 arena[at(r_, STIFF) + b] += gains[j, 0]
                 arena[at(r_, DAMP) + b] += gains[j, 1]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def motor_step(arena, n_joints, t, h, decay, mean_factor):
+    """The torque mode's motors over the step from ``t`` (s) of length ``h`` (s): each
+    takes its next command once ``t`` reaches its switch time, and its applied torque
+    follows the command with a first-order lag (``decay`` = exp(-h/T), ``mean_factor`` =
+    T/h (1 - decay), both 0 without a lag). The step's torque (`TAU_STEP`) is the lagged
+    torque's exact mean over the step, the command held."""
+    for j in range(n_joints):
+        r_ = j + 1
+        for b in range(LANES):
+            switch = t + 0.5 * h >= arena[at(r_, T_SWITCH) + b]
+            command = arena[at(r_, TAU_NEXT) + b] if switch else arena[at(r_, TAU_CMD) + b]
+            arena[at(r_, TAU_CMD) + b] = command
+            gap = arena[at(r_, TAU_APPLIED) + b] - command
+            arena[at(r_, TAU_STEP) + b] = command + gap * mean_factor
+            arena[at(r_, TAU_APPLIED) + b] = command + gap * decay
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)

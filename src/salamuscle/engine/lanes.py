@@ -60,7 +60,11 @@ BASE_ACC = 115
 # Joint j over the whole run: the time spent beyond its stop (s) and the smallest and
 # largest angle of the steps' states (rad).
 STOP_TIME, THETA_MIN, THETA_MAX = 118, 119, 120
-ROWS = 121
+# The torque mode (the stepping entry), joint j: the motor's commanded torque, the command
+# that replaces it from time T_SWITCH (s from the call's start), the torque the motor
+# applies (its first-order lag's state) and the step's mean applied torque (N*m).
+TAU_CMD, TAU_NEXT, T_SWITCH, TAU_APPLIED, TAU_STEP = range(121, 126)
+ROWS = 126
 ROWS_U = np.uint64(ROWS)
 
 # Rows of the lane array: beta of the current stage and of the lane's next step (s), the
