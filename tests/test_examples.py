@@ -33,6 +33,7 @@ def test_fit_and_swim(tmp_path):
     assert "reusing it" in again.stdout
 
 
+@pytest.mark.slow  # the tracking pipeline's own tests cover the same path
 def test_tracked_points_to_target(tmp_path):
     run("tracked_points_to_target.py", tmp_path)
     assert (tmp_path / "kinematics" / "target.csv").exists()

@@ -38,6 +38,7 @@ _EXPORTS = {
         "thesis_space",
     ),
     "salamuscle.morphology": ("PRESETS", "Robot", "load_robot", "preset"),
+    "salamuscle.plant": ("Plant", "PlantState"),
     "salamuscle.parameter_file": (
         "NAMED_SETS",
         "load_parameters",

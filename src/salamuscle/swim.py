@@ -127,8 +127,7 @@ def run_swim(
     out: Path,
     overwrite: bool = False,
     progress: Callable[[str], None] = lambda stage: None,
-    extra_sections: Callable[[Path, analysis.SwimAnalysis], list]
-    | None = None,
+    extra_sections: Callable[[Path, analysis.SwimAnalysis], list] | None = None,
 ) -> SwimResult:
     """Simulate, analyse and write everything into ``out``. The files are written into a
     staging folder beside ``out`` and moved in only once all exist, so an interruption or
@@ -138,7 +137,32 @@ def run_swim(
     fitting run's history, for instance; files it writes belong under ``folder``)."""
     out = Path(out)
     check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
-    traj, result, reference = simulate_swim(setup, progress)
+    progress("simulating")
+    traj = simulate(
+        setup.robot,
+        setup.params,
+        setup.stimulation,
+        setup.duration,
+        setup.dt,
+        water=setup.water,
+        w=setup.w,
+    )
+    return write_swim(setup, traj, out, overwrite, progress, extra_sections)
+
+
+def write_swim(
+    setup: SwimSetup,
+    traj: Trajectory,
+    out: Path,
+    overwrite: bool = False,
+    progress: Callable[[str], None] = lambda stage: None,
+    extra_sections: Callable[[Path, analysis.SwimAnalysis], list] | None = None,
+) -> SwimResult:
+    """Analyse a swim's trajectory ``traj`` (set 0; simulated, or emulated behind the
+    robot's bus) and write its results into ``out``, as `run_swim` does."""
+    out = Path(out)
+    check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
+    result, reference = analyse_swim(setup, traj, progress)
     moved = write_staged(
         out,
         lambda staging: _write_results(
@@ -169,6 +193,14 @@ def simulate_swim(
         water=setup.water,
         w=setup.w,
     )
+    return (traj, *analyse_swim(setup, traj, progress))
+
+
+def analyse_swim(
+    setup: SwimSetup, traj: Trajectory, progress: Callable[[str], None] = lambda stage: None
+) -> tuple[analysis.SwimAnalysis, analysis.SwimAnalysis]:
+    """The analysis of set 0 of ``traj`` and that of the robot with the target angles
+    imposed (simulated here, in the same water)."""
     if not traj.ok[0]:
         raise InputError("the simulation did not stay finite; try a smaller --dt.")
     progress("simulating the target angles")
@@ -182,9 +214,12 @@ def simulate_swim(
         record_muscles=False,
     )
     progress("analysing")
-    result = analysis.analyse(traj, target=setup.target, transient=setup.transient)[0]
+    frequency = setup.frequency
+    result = analysis.analyse(
+        traj, target=setup.target, transient=setup.transient, frequency=frequency
+    )[0]
     reference = analysis.analyse(ref_traj, target=setup.target, transient=setup.transient)[0]
-    return traj, result, reference
+    return result, reference
 
 
 def _write_results(

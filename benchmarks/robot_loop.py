@@ -1,0 +1,100 @@
+"""The robot head's loop on this machine: the compute of one cycle for 8 joints (muscle
+mode: stimulation, activation, muscle forces, torques, energy rates) against the same
+computation through the public numpy functions (the reference, same run), and the jitter
+of the real-time loop against the robot emulated in a thread.
+
+    python benchmarks/robot_loop.py [--cycles 20000] [--seconds 5] [--period 0.01]
+
+Prints the figures; docs/robot.md quotes them.
+"""
+
+import argparse
+import math
+import time
+
+import numpy as np
+
+from salamuscle import joint, morphology, muscle
+from salamuscle.robot.controller import LoopSettings
+from salamuscle.robot.cyclelog import timing
+from salamuscle.robot.drive import Drive
+from salamuscle.robot.session import emulate, robot_test_stimulation
+from salamuscle.simulate import MuscleParameters
+
+
+def drive_cycle_us(cycles: int) -> float:
+    robot = morphology.preset("salamander")
+    drive = Drive(robot, "muscle", MuscleParameters.uniform(8), robot_test_stimulation(robot))
+    rng = np.random.default_rng(0)
+    theta, theta_dot = rng.uniform(-0.5, 0.5, 8), rng.uniform(-3.0, 3.0, 8)
+    drive.warm_up()
+    best = math.inf
+    for _ in range(5):
+        start = time.perf_counter()
+        for k in range(cycles):
+            drive.step(k * 0.002, 0.002, theta, theta_dot)
+        best = min(best, (time.perf_counter() - start) / cycles)
+    return best * 1e6
+
+
+def numpy_cycle_us(cycles: int) -> float:
+    """The same cycle through the public, checked numpy functions of `salamuscle.muscle`
+    and `salamuscle.joint`: what the compiled loop replaces."""
+    robot = morphology.preset("salamander")
+    stimulation = robot_test_stimulation(robot)
+    p = MuscleParameters.uniform(8)
+    rng = np.random.default_rng(0)
+    theta, theta_dot = rng.uniform(-0.5, 0.5, 8), rng.uniform(-3.0, 3.0, 8)
+    a = np.zeros((8, 2))
+    d, r, w = robot.segment_lengths, p.r[0], joint.rescaled_w()
+    best = math.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        for k in range(cycles):
+            u = stimulation.at(np.array([k * 0.002]))[0]
+            a = muscle.activation_step(a, u, 0.002)
+            lengths = np.stack(joint.muscle_lengths(theta, d, r), axis=1)
+            v = np.stack(joint.muscle_velocities(theta, theta_dot, r), axis=1)
+            force = muscle.muscle_force(a, lengths, v, p.f_max[0][:, None], p.l_opt[0][:, None], w)
+            joint.joint_torque(force[:, 0], force[:, 1], r)
+        best = min(best, (time.perf_counter() - start) / cycles)
+    return best * 1e6
+
+
+def realtime_jitter(seconds: float, period: float):
+    robot = morphology.preset("salamander")
+    drive = Drive(robot, "muscle", MuscleParameters.uniform(8), robot_test_stimulation(robot))
+    run = emulate(robot, drive, LoopSettings(period_s=period, duration_s=seconds), clock="real")
+    starts = run.log["t_start_s"].to_numpy()
+    late = np.diff(starts) - period
+    return timing(run.log), float(np.percentile(np.abs(late), 99))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cycles", type=int, default=20000)
+    parser.add_argument("--seconds", type=float, default=5.0)
+    parser.add_argument("--period", type=float, default=0.01)
+    args = parser.parse_args()
+    ours = drive_cycle_us(args.cycles)
+    reference = numpy_cycle_us(max(1, args.cycles // 10))
+    print(
+        f"compute per cycle, 8 joints: {ours:.1f} us (numpy reference {reference:.1f} us, "
+        f"ratio {reference / ours:.1f})"
+    )
+    t, p99 = realtime_jitter(args.seconds, args.period)
+    print(
+        f"real-time loop, {args.period * 1e3:g} ms period, {t.cycles} cycles against the "
+        f"emulated robot in a thread: mean cycle {t.mean_s['cycle_s'] * 1e3:.3f} ms (read "
+        f"{t.mean_s['read_s'] * 1e3:.3f}, compute {t.mean_s['compute_s'] * 1e3:.3f}, write "
+        f"{t.mean_s['write_s'] * 1e3:.3f}), mean period {t.mean_period_s * 1e3:.3f} ms, jitter "
+        f"(sd of the period) {t.jitter_s * 1e3:.3f} ms, 99th percentile of the lateness "
+        f"{p99 * 1e3:.3f} ms, overruns {t.overruns}"
+    )
+    print(
+        f"jitter_ms={t.jitter_s * 1e3:.4f} compute_us={ours:.2f} numpy_ratio={reference / ours:.2f}"
+    )
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,372 @@
+"""`salamuscle robot run|emulate|study|log`: the virtual muscles on the modular robot over
+its CAN bus, or on the robot emulated behind the same bus (thesis chapter 5)."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.table import Table
+
+from salamuscle.cli.app import NoTailOption, RobotOption, app, clean_errors, console, errors
+from salamuscle.errors import InputError
+
+robot_app = typer.Typer(
+    help="The muscles on the modular robot over CAN, or on the robot emulated.",
+    no_args_is_help=True,
+)
+app.add_typer(robot_app, name="robot")
+
+ConfigOption = Annotated[
+    Path | None, typer.Option("--config", help="Robot bus TOML (docs/robot-protocol.md).")
+]
+InterfaceOption = Annotated[
+    str | None, typer.Option("--interface", help="python-can interface (socketcan, pcan, ...).")
+]
+ChannelOption = Annotated[str | None, typer.Option("--channel", help="The interface's channel.")]
+BitrateOption = Annotated[int | None, typer.Option("--bitrate", help="Bus bit rate (bit/s).")]
+DbcOption = Annotated[Path | None, typer.Option("--dbc", help="The modules' DBC file.")]
+ModeOption = Annotated[str, typer.Option(help="muscle, pd (joint wave tracking) or passive.")]
+ParamsOption = Annotated[
+    str, typer.Option(help="Muscle parameters: robot-test, fitted or a TOML file.")
+]
+FrequencyOption = Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")]
+LagOption = Annotated[
+    float, typer.Option(help="EMG lag from joint to joint (degrees; the thesis' robot test: 54).")
+]
+PeriodOption = Annotated[float, typer.Option(help="Control period (s).")]
+DurationOption = Annotated[float, typer.Option(help="Length of the run (s).")]
+ReadOption = Annotated[str, typer.Option(help="broadcast (one request) or poll (each module).")]
+SpeedTorqueOption = Annotated[
+    bool, typer.Option("--read-speed-torque", help="Also poll speed and torque (the old loop).")
+]
+AckOption = Annotated[bool, typer.Option("--ack", help="Acknowledge every torque command.")]
+ActivationOption = Annotated[str, typer.Option(help="Activation update: exact or euler.")]
+TorqueLimitOption = Annotated[float, typer.Option(help="Torque clamp of every joint (N*m).")]
+GuardOption = Annotated[float, typer.Option(help="Joint-angle guard (rad).")]
+FilterOption = Annotated[
+    float, typer.Option(help="Velocity low-pass filter time constant (s; 0: none).")
+]
+RecordedOption = Annotated[
+    Path | None,
+    typer.Option("--recorded", help="Drive the muscles by this recorded EMG CSV instead."),
+]
+LogOption = Annotated[Path | None, typer.Option("--log", help="Cycle log file (.parquet or .csv).")]
+
+
+def _config(config, interface, channel, bitrate, dbc):
+    from salamuscle.robot.config import load_robot_config
+
+    loaded = load_robot_config(config)
+    loaded = loaded.with_bus(interface=interface, channel=channel, bitrate=bitrate)
+    return loaded.with_protocol(dbc=dbc) if dbc is not None else loaded
+
+
+def _drive(robot, mode, params, frequency, lag_deg, activation, recorded=None):
+    """The head's law: the muscles of ``params`` on the robot-test EMG (or a recorded one),
+    or the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``."""
+    from salamuscle.emg import RecordedEMG
+    from salamuscle.parameter_file import load_parameters
+    from salamuscle.robot.drive import Drive
+    from salamuscle.robot.session import robot_test_stimulation
+    from salamuscle.target import thesis_target
+
+    muscles, _ = load_parameters(params, robot)
+    stimulation = (
+        robot_test_stimulation(robot, frequency, lag_deg)
+        if recorded is None
+        else RecordedEMG.from_csv(recorded, n_joints=robot.n_joints)
+    )
+    wave = None
+    if mode == "pd":
+        target = thesis_target()
+        if target.n_joints != robot.n_joints:
+            raise InputError(
+                f"the PD mode tracks the salamander's {target.n_joints} joints; robot "
+                f"{robot.name!r} has {robot.n_joints}."
+            )
+        wave = target.joint_wave(frequency)
+    return Drive(robot, mode, muscles, stimulation, wave=wave, activation=activation)
+
+
+def _loop(period, duration, read, read_speed_torque, ack, torque_limit, guard, velocity_filter):
+    from salamuscle.robot.controller import LoopSettings
+    from salamuscle.robot.safety import SafetySettings
+
+    return LoopSettings(
+        period_s=period,
+        duration_s=duration,
+        read=read,
+        read_speed_torque=read_speed_torque,
+        ack=ack,
+        velocity_filter_s=velocity_filter,
+        safety=SafetySettings(torque_limit=torque_limit, angle_guard=guard),
+    )
+
+
+def _summary_table(summary, frame) -> Table:
+    from salamuscle.robot.cyclelog import timing
+
+    t = timing(frame) if len(frame) else None
+    table = Table(title=f"Control loop: {summary.cycles} cycles")
+    for col in ("phase", "mean ms", "max ms"):
+        table.add_column(col, justify="right")
+    if t is not None:
+        for phase in ("read_s", "compute_s", "write_s", "cycle_s"):
+            table.add_row(phase[:-2], f"{t.mean_s[phase] * 1e3:.3f}", f"{t.max_s[phase] * 1e3:.3f}")
+        table.add_section()
+        table.add_row("overruns", str(t.overruns), "")
+        table.add_row("jitter of the cycle starts", f"{t.jitter_s * 1e3:.3f}", "")
+    for reason, count in sorted(summary.rejected.items()):
+        table.add_row(f"rejected frames: {reason}", str(count), "")
+    return table
+
+
+def _report(summary, frame) -> None:
+    console.print(_summary_table(summary, frame))
+    for note in summary.warnings:
+        console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
+    if summary.stop_reason is not None:
+        console.print(f"run stopped: {summary.stop_reason}", highlight=False)
+
+
+@robot_app.command("run")
+@clean_errors
+def robot_run(
+    config: ConfigOption = None,
+    interface: InterfaceOption = None,
+    channel: ChannelOption = None,
+    bitrate: BitrateOption = None,
+    dbc: DbcOption = None,
+    robot: RobotOption = "salamander",
+    no_tail: NoTailOption = False,
+    mode: ModeOption = "muscle",
+    params: ParamsOption = "robot-test",
+    frequency: FrequencyOption = 0.5,
+    lag_per_joint: LagOption = 54.0,
+    period: PeriodOption = 0.008,
+    duration: DurationOption = 10.0,
+    read: ReadOption = "broadcast",
+    read_speed_torque: SpeedTorqueOption = False,
+    ack: AckOption = False,
+    activation: ActivationOption = "exact",
+    torque_limit: TorqueLimitOption = 1.5,
+    angle_guard: GuardOption = 1.3,
+    velocity_filter: FilterOption = 0.0,
+    recorded: RecordedOption = None,
+    log: LogOption = Path("robot-run.parquet"),
+) -> None:
+    """Run the muscles on the real robot over a CAN adapter (every input checked first)."""
+    from salamuscle import morphology
+    from salamuscle.robot.session import run_robot
+
+    body = morphology.load_robot(robot, tail=not no_tail)
+    bus = _config(config, interface, channel, bitrate, dbc)
+    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded)
+    loop = _loop(
+        period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
+    )
+    if log is not None and log.suffix not in (".parquet", ".csv"):
+        raise InputError(f"--log takes a .parquet or .csv file, got {log.name!r}.")
+    summary = run_robot(bus, drive, loop)
+    frame = summary.log.frame()
+    _report(summary, frame)
+    if log is not None:
+        console.print(f"wrote {summary.log.write(log)}")
+
+
+@robot_app.command("emulate")
+@clean_errors
+def robot_emulate(
+    config: ConfigOption = None,
+    dbc: DbcOption = None,
+    robot: RobotOption = "salamander",
+    no_tail: NoTailOption = False,
+    mode: ModeOption = "muscle",
+    params: ParamsOption = "robot-test",
+    frequency: FrequencyOption = 0.5,
+    lag_per_joint: LagOption = 54.0,
+    period: PeriodOption = 0.008,
+    duration: DurationOption = 10.0,
+    read: ReadOption = "broadcast",
+    read_speed_torque: SpeedTorqueOption = False,
+    ack: AckOption = False,
+    activation: ActivationOption = "exact",
+    torque_limit: TorqueLimitOption = 1.5,
+    angle_guard: GuardOption = 1.3,
+    velocity_filter: FilterOption = 0.0,
+    recorded: RecordedOption = None,
+    clock: Annotated[
+        str, typer.Option(help="simulated (deterministic, fast) or real (the wall clock).")
+    ] = "simulated",
+    latency: Annotated[
+        str, typer.Option(help="default (calibrated on the thesis) or ideal (none at all).")
+    ] = "default",
+    motor_armature: Annotated[
+        float | None, typer.Option(help="Motor rotor inertia through the gearbox (kg*m^2).")
+    ] = None,
+    lost_replies: Annotated[float, typer.Option(help="Probability a reply is lost.")] = 0.0,
+    late_replies: Annotated[float, typer.Option(help="Extra delay of every reply (s).")] = 0.0,
+    dead_module: Annotated[
+        list[str] | None, typer.Option(help="ID@SECONDS: that module dies then (repeatable).")
+    ] = None,
+    flood: Annotated[float, typer.Option(help="Another node's frames per second.")] = 0.0,
+    record_frames: Annotated[
+        Path | None,
+        typer.Option("--record-frames", help="CSV of every frame the modules received."),
+    ] = None,
+    animation: Annotated[
+        bool, typer.Option("--animation/--no-animation", help="Write the animation.")
+    ] = True,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace an earlier result in the folder.")
+    ] = False,
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("robot-emulated"),
+) -> None:
+    """Run the same controller against the robot emulated in water: its log, and a swim
+    report of the emulated body."""
+    from salamuscle import morphology
+    from salamuscle.output_folder import check_replaceable
+    from salamuscle.robot.emulator import Faults, Timing
+    from salamuscle.robot.session import DEFAULT_MOTOR_ARMATURE, emulate
+    from salamuscle.swim import RESULT_MARKER, prepare_swim, write_swim
+
+    body = morphology.load_robot(robot, tail=not no_tail)
+    bus = _config(config, None, None, None, dbc)
+    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded)
+    loop = _loop(
+        period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
+    )
+    if latency not in ("default", "ideal"):
+        raise InputError(f"--latency must be 'default' or 'ideal', got {latency!r}.")
+    faults = Faults(
+        lost_reply_probability=lost_replies,
+        late_reply_s=late_replies,
+        dead_modules=_dead_modules(dead_module or []),
+        flood_frames_per_s=flood,
+    )
+    check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
+    setup = prepare_swim(
+        body,
+        drive.params,
+        frequency,
+        duration,
+        water=None,
+        transient=min(5.0, max(0.0, duration - 1.0 / frequency)),
+        animation=animation,
+        params_source=f"{params}, on the emulated robot",
+    )
+    holder = {"cycles": 0}
+
+    def announce() -> bool:
+        """Asked before every cycle: once one has run, say so (a test waits for it)."""
+        holder["cycles"] += 1
+        if holder["cycles"] == 2:
+            console.print("running the emulated robot (Ctrl-C stops it)")
+        return False
+
+    try:
+        with console.status("emulating the robot (the first run compiles, a minute or so)"):
+            run = emulate(
+                body,
+                drive,
+                loop,
+                bus,
+                timing=Timing.ideal() if latency == "ideal" else Timing(),
+                faults=faults,
+                clock=clock,
+                motor_armature=DEFAULT_MOTOR_ARMATURE if motor_armature is None else motor_armature,
+                should_stop=announce,
+                on_start=lambda emulator: holder.update(emulator=emulator),
+            )
+    finally:
+        if record_frames is not None and "emulator" in holder:
+            _write_frames(holder["emulator"], record_frames)
+    _report(run.summary, run.log)
+    dropped = sum(run.emulator.dropped.values())
+    if dropped:
+        console.print(f"frames dropped: {dict(run.emulator.dropped)}")
+    lasted = float(run.trajectory.time[-1])
+    if lasted < setup.transient + 1.0 / frequency:
+        log = run.summary.log.write(out / "cycles.parquet")
+        errors.print(
+            f"the run stopped after {lasted:.2f} s, too short for a swim report (the "
+            f"{setup.transient:g} s transient and one cycle); wrote {log}",
+            highlight=False,
+        )
+        raise typer.Exit(1)
+    result = write_swim(setup, run.trajectory, out, overwrite)
+    console.print(f"wrote {run.summary.log.write(out / 'cycles.parquet')}")
+    for note in result.result.limit_warnings():
+        console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
+    console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
+
+
+def _dead_modules(specs: list[str]) -> dict[int, float]:
+    dead = {}
+    for spec in specs:
+        ident, sep, at = spec.partition("@")
+        try:
+            if not sep:
+                raise ValueError
+            dead[int(ident)] = float(at)
+        except ValueError:
+            raise InputError(
+                f"--dead-module takes ID@SECONDS (e.g. 3@2.5), got {spec!r}."
+            ) from None
+    return dead
+
+
+def _write_frames(emulator, path: Path) -> None:
+    """Every frame the emulated modules took off the bus: time, module, kind, value."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="", encoding="utf-8") as f:
+        writer = csv.writer(f)
+        writer.writerow(["time_s", "module", "kind", "value"])
+        for r in emulator.received:
+            writer.writerow([f"{r.time:.6f}", r.module, r.kind, "" if r.value is None else r.value])
+    errors.print(f"wrote {path}", highlight=False)
+
+
+@robot_app.command("log")
+@clean_errors
+def robot_log(
+    file: Annotated[Path, typer.Argument(help="A cycle log (.parquet or .csv).")],
+    out: Annotated[Path, typer.Option("--out", help="Folder for the figures.")] = Path("robot-log"),
+) -> None:
+    """Plot a cycle log: the time of each phase, its spread, and the joints."""
+    from salamuscle.report.robot_figures import cycle_log_figures
+    from salamuscle.robot.cyclelog import read_log, timing
+
+    frame = read_log(file)
+    t = timing(frame)
+    console.print(
+        f"{t.cycles} cycles, mean {t.mean_s['cycle_s'] * 1e3:.3f} ms (max "
+        f"{t.max_s['cycle_s'] * 1e3:.3f} ms), {t.overruns} overruns, jitter "
+        f"{t.jitter_s * 1e3:.3f} ms"
+    )
+    for path in cycle_log_figures(frame, out):
+        console.print(f"wrote {path}")
+
+
+@robot_app.command("study")
+@clean_errors
+def robot_study(
+    out: Annotated[Path, typer.Option("--out", help="Report folder.")] = Path("robot-study"),
+    quick: Annotated[
+        bool, typer.Option("--quick", help="Shorter runs and fewer periods (a first look).")
+    ] = False,
+    overwrite: Annotated[
+        bool, typer.Option("--overwrite", help="Replace an earlier report in the folder.")
+    ] = False,
+) -> None:
+    """The studies of thesis chapter 5 on the emulated robot, into one report: the
+    loop-time ladder, stability against the control period, faults."""
+    from salamuscle.robot.studies import Plan, write_studies
+
+    plan = Plan.quick() if quick else Plan()
+    with console.status("studying the emulated robot") as status:
+        page = write_studies(out, plan, overwrite, progress=status.update)
+    console.print(f"wrote {page}")

@@ -1,0 +1,261 @@
+"""The head's real-time loop (thesis 5.1, 5.3): every period, read every joint's angle,
+derive the joint velocities, compute the torques (`salamuscle.robot.drive`), check them
+(`salamuscle.robot.safety`) and send them, timing each phase.
+
+Reading: one broadcast position request answered by every module with its id in ``sdn``
+(thesis 5.3.4, the default), or a request per module in turn (``read="poll"``), optionally
+also for speed and torque (the first firmware's loop). Replies are gathered until all have
+come or the read deadline. A joint's velocity is the difference of its last two angles
+over the time between their arrivals, smoothed by a first-order low-pass filter of time
+constant ``velocity_filter_s`` (0: none): encoder noise over a 2 ms difference is large.
+
+Writing: a torque command per module, each waiting for its acknowledge when ``ack`` is on,
+with ``torque_pause_s`` between frames (thesis 5.3.5). Zero torques go to every module on
+every way out of `Controller.run`: the end of the run, a stop of the watchdog, Ctrl-C and
+any exception.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from salamuscle import validation
+from salamuscle.errors import InputError
+from salamuscle.muscle import euler_stability_limit
+from salamuscle.robot.drive import Drive
+from salamuscle.robot.link import Link
+from salamuscle.robot.protocol import Codec
+from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
+
+READ_MODES = ("broadcast", "poll")
+
+
+@dataclass(frozen=True)
+class LoopSettings:
+    """The loop: ``period_s``; ``duration_s`` of the run (None: until stopped); ``read``
+    ``"broadcast"`` or ``"poll"``, with ``read_speed_torque`` (poll only) also asking each
+    module for its speed and torque; ``read_timeout_s``, how long replies are awaited
+    after a request (default: 80 % of the period); ``ack`` on the torque commands,
+    awaited up to ``ack_timeout_s``; ``torque_pause_s`` between torque frames;
+    ``velocity_filter_s`` the velocity filter's time constant; ``safety``."""
+
+    period_s: float = 0.01
+    duration_s: float | None = 10.0
+    read: str = "broadcast"
+    read_speed_torque: bool = False
+    read_timeout_s: float | None = None
+    ack: bool = False
+    ack_timeout_s: float = 2e-3
+    torque_pause_s: float = 1e-4
+    velocity_filter_s: float = 0.0
+    safety: SafetySettings = field(default_factory=SafetySettings)
+
+    def __post_init__(self) -> None:
+        validation.positive("period", self.period_s, " s")
+        if self.duration_s is not None:
+            validation.positive("duration", self.duration_s, " s")
+        if self.read not in READ_MODES:
+            raise InputError(f"read must be 'broadcast' or 'poll', got {self.read!r}.")
+        if self.read_speed_torque and self.read != "poll":
+            raise InputError("reading speed and torque needs read='poll' (a module at a time).")
+        if self.read_timeout_s is not None:
+            validation.positive("read timeout", self.read_timeout_s, " s")
+        validation.positive("ack timeout", self.ack_timeout_s, " s")
+        validation.at_least("torque pause", self.torque_pause_s, 0.0, " s")
+        validation.at_least("velocity filter", self.velocity_filter_s, 0.0, " s")
+
+    @property
+    def read_deadline_s(self) -> float:
+        return 0.8 * self.period_s if self.read_timeout_s is None else self.read_timeout_s
+
+
+@dataclass(frozen=True)
+class RunSummary:
+    """How a run went: ``cycles`` done, the ``stop_reason`` (None: it ran its duration),
+    ``warnings`` given at its start, frames the codec rejected by reason, and the cycle
+    log (`salamuscle.robot.cyclelog.CycleLog`)."""
+
+    cycles: int
+    stop_reason: str | None
+    warnings: list[str]
+    rejected: dict[str, int]
+    log: object
+
+
+class Controller:
+    """The loop of ``settings`` over ``link``, for the modules of ``codec`` (joint j is
+    driven by ``codec.module_ids[j]``), computing with ``drive``; every cycle goes into
+    ``log`` (a `CycleLog`)."""
+
+    def __init__(self, link: Link, codec: Codec, drive: Drive, settings: LoopSettings, log) -> None:
+        na = drive.robot.n_joints
+        if len(codec.module_ids) != na:
+            raise InputError(
+                f"the configuration names {len(codec.module_ids)} modules, robot "
+                f"{drive.robot.name!r} has {na} actuated joints."
+            )
+        self.link, self.codec, self.drive = link, codec, drive
+        self.settings, self.log = settings, log
+        self.limits = settings.safety.limits(na)
+        self.index = {ident: j for j, ident in enumerate(codec.module_ids)}
+        self.watchdog = Watchdog(na, settings.safety)
+        self.angle = np.zeros(na)
+        self.velocity = np.zeros(na)
+        self._seen_at = np.full(na, np.nan)
+
+    def warnings(self) -> list[str]:
+        """What is wrong with the settings but not forbidden: an explicit Euler activation
+        at a period beyond its stability limit."""
+        notes = []
+        if self.drive.mode == "muscle" and self.drive.activation_update == "euler":
+            limit = euler_stability_limit(self.drive.max_stimulation())
+            if self.settings.period_s > limit:
+                notes.append(
+                    f"explicit Euler activation is unstable at a period of "
+                    f"{self.settings.period_s * 1e3:g} ms: above {limit * 1e3:.1f} ms at the "
+                    f"stimulation's peak (thesis fig 5.1); use the exact update."
+                )
+        return notes
+
+    def run(self, should_stop: Callable[[], bool] = lambda: False) -> RunSummary:
+        """Run the loop until its duration, a watchdog stop or ``should_stop()``; torques go
+        to zero on every way out (Ctrl-C included, which is then raised again)."""
+        s = self.settings
+        cycles, reason = 0, None
+        self.drive.warm_up()
+        start = self.link.now()
+        try:
+            while s.duration_s is None or self.link.now() - start < s.duration_s - 1e-12:
+                if should_stop():
+                    reason = "stopped"
+                    break
+                reason = self._cycle(cycles, start)
+                cycles += 1
+                if reason is not None:
+                    break
+        finally:
+            self._zero_torques()
+        return RunSummary(cycles, reason, self.warnings(), dict(self.codec.rejected), self.log)
+
+    def _cycle(self, k: int, start: float) -> str | None:
+        s, link = self.settings, self.link
+        t0 = link.now()
+        answered = self._read()
+        t1 = link.now()
+        began = time.perf_counter()
+        out = self.drive.step(t0 - start, s.period_s, self.angle, self.velocity)
+        silent, stop = self.watchdog.update(answered)
+        torque = np.where(silent, 0.0, out.torque)
+        torque, guarded = guard_angles(torque, self.angle, s.safety.angle_guard)
+        torque, clamped = clamp_torques(torque, self.limits)
+        if stop is not None:
+            torque = np.zeros_like(torque)
+        link.computed(time.perf_counter() - began)
+        t2 = link.now()
+        self._write(torque)
+        t3 = link.now()
+        self.log.add(
+            cycle=k,
+            t_start=t0 - start,
+            read_s=t1 - t0,
+            compute_s=t2 - t1,
+            write_s=t3 - t2,
+            answered=answered,
+            silent=silent,
+            guarded=guarded,
+            clamped=clamped,
+            angle=self.angle,
+            velocity=self.velocity,
+            torque=torque,
+            drive=out,
+            note=stop,
+        )
+        if stop is not None:
+            return stop
+        link.sleep_until(t0 + s.period_s)
+        return None
+
+    def _read(self) -> np.ndarray:
+        """Ask for the angles (and, polling with ``read_speed_torque``, speeds and torques);
+        keep those that come. Returns the mask of modules whose angle came."""
+        s, link, codec = self.settings, self.link, self.codec
+        answered = np.zeros(len(self.index), dtype=bool)
+        if s.read == "broadcast":
+            link.send(codec.position_request(codec.broadcast))
+            self._gather(answered, link.now() + s.read_deadline_s, None)
+        else:
+            deadline = link.now() + s.read_deadline_s
+            for ident in codec.module_ids:
+                link.send(codec.position_request(ident))
+                self._gather(answered, deadline, (ident, "position_reply"))
+                if s.read_speed_torque:
+                    for request, reply in (
+                        (codec.speed_request, "speed_reply"),
+                        (codec.torque_request, "torque_reply"),
+                    ):
+                        link.send(request(ident))
+                        self._gather(answered, deadline, (ident, reply))
+        return answered
+
+    def _gather(self, answered: np.ndarray, deadline: float, wanted) -> None:
+        """Take replies until every module has answered (or, with ``wanted`` = (module,
+        kind), that one reply has come) or ``deadline`` passes."""
+        link = self.link
+        while True:
+            message = link.recv(deadline)
+            if message is None:
+                return
+            frame = self.codec.decode(message)
+            if frame is None:
+                continue
+            j = self.index.get(frame.module)
+            if frame.kind == "position_reply" and j is not None:
+                self._take_angle(j, frame.value, link.now())
+                answered[j] = True
+            if wanted is not None and (frame.module, frame.kind) == wanted:
+                return
+            if wanted is None and answered.all():
+                return
+
+    def _take_angle(self, j: int, angle: float, when: float) -> None:
+        previous, seen = self.angle[j], self._seen_at[j]
+        self.angle[j] = angle
+        self._seen_at[j] = when
+        if math.isnan(seen) or when <= seen:
+            return
+        raw = (angle - previous) / (when - seen)
+        tau = self.settings.velocity_filter_s
+        alpha = 1.0 if tau == 0 else (when - seen) / (tau + (when - seen))
+        self.velocity[j] += alpha * (raw - self.velocity[j])
+
+    def _write(self, torque: np.ndarray) -> None:
+        s, link, codec = self.settings, self.link, self.codec
+        for j, ident in enumerate(codec.module_ids):
+            link.send(codec.torque_command(ident, float(torque[j]), s.ack))
+            if s.ack:
+                self._await_ack(ident, link.now() + s.ack_timeout_s)
+            if s.torque_pause_s > 0:
+                link.sleep_until(link.now() + s.torque_pause_s)
+
+    def _await_ack(self, ident: int, deadline: float) -> None:
+        while (message := self.link.recv(deadline)) is not None:
+            frame = self.codec.decode(message)
+            if frame is not None and frame.kind == "torque_ack" and frame.module == ident:
+                return
+            if frame is not None and frame.kind == "position_reply":
+                j = self.index.get(frame.module)
+                if j is not None:  # a late angle: keep it
+                    self._take_angle(j, frame.value, self.link.now())
+
+    def _zero_torques(self) -> None:
+        """Zero torque to every module, without waiting for acknowledges, paused as usual."""
+        link, codec = self.link, self.codec
+        for ident in codec.module_ids:
+            link.send(codec.torque_command(ident, 0.0, False))
+            if self.settings.torque_pause_s > 0:
+                link.sleep_until(link.now() + self.settings.torque_pause_s)

@@ -1,0 +1,222 @@
+"""What the head computes each cycle (thesis 5.1): stimulation -> activation -> muscle
+forces -> joint torques, from the measured joint angles and the velocities derived from
+them, with the project's own muscle and joint kernels (`salamuscle.muscle`,
+`salamuscle.joint`: the very functions the engine inlines), or a PD position law, or the
+muscles' passive forces alone.
+
+Angles in rad (> 0 bends the joint to the left, `salamuscle.joint`), velocities in rad/s,
+torques in N*m (> 0 increases the angle), times in s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from salamuscle import validation
+from salamuscle.emg import ReconstructedEMG, RecordedEMG
+from salamuscle.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metabolic_rate_kernel
+from salamuscle.errors import InputError
+from salamuscle.joint import (
+    joint_torque_kernel,
+    length_rate_kernel,
+    muscle_lengths_kernel,
+    rescaled_w,
+)
+from salamuscle.morphology import Robot
+from salamuscle.muscle import (
+    B_ACTIVATION,
+    T_ACTIVATION,
+    V_MAX_PER_L_OPT,
+    activation_step_euler_kernel,
+    activation_step_exact_kernel,
+    muscle_state_kernel,
+)
+from salamuscle.simulate import MuscleParameters
+from salamuscle.wave import JointWave
+
+MODES = ("muscle", "pd", "passive")
+ACTIVATION_UPDATES = ("exact", "euler")
+
+
+@dataclass(frozen=True)
+class DriveOutput:
+    """One cycle's result per actuated joint: ``torque`` (n,) N*m and, per muscle
+    (n, 2; side 0 left, 1 right), its ``stimulation``, ``activation``, ``length`` (m),
+    shortening ``velocity`` (m/s), ``force`` (N) and metabolic ``energy_rate`` (W, the
+    engine's default model, Umberger 2010 clamped); muscle quantities are zero in the PD
+    mode."""
+
+    torque: np.ndarray
+    stimulation: np.ndarray
+    activation: np.ndarray
+    length: np.ndarray
+    velocity: np.ndarray
+    force: np.ndarray
+    energy_rate: np.ndarray
+
+
+class Drive:
+    """The head's joint law for ``robot``: ``mode`` ``"muscle"`` (two Hill muscles per joint
+    with one set of ``params``, driven by ``stimulation`` delayed by the set's time lag, as
+    the engine does), ``"passive"`` (the same muscles never stimulated: "touch the robot and
+    feel the muscles") or ``"pd"`` (kp, kd = ``pd_gains`` N*m/rad, N*m*s/rad tracking
+    ``wave``). ``activation`` ``"exact"`` (the closed-form update, stable at any period) or
+    ``"euler"`` (explicit, unstable above 2 T_act/(B + (1 - B) u), the thesis' fig 5.1)."""
+
+    def __init__(
+        self,
+        robot: Robot,
+        mode: str = "muscle",
+        params: MuscleParameters | None = None,
+        stimulation: ReconstructedEMG | RecordedEMG | None = None,
+        *,
+        wave: JointWave | None = None,
+        pd_gains: tuple[float, float] = (2.0, 0.05),
+        activation: str = "exact",
+        w: float | None = None,
+    ) -> None:
+        if mode not in MODES:
+            raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
+        if activation not in ACTIVATION_UPDATES:
+            raise InputError(f"activation must be 'exact' or 'euler', got {activation!r}.")
+        na = robot.n_joints
+        params = MuscleParameters.uniform(na) if params is None else params
+        if params.n_sets != 1 or params.n_joints != na:
+            raise InputError(
+                f"the robot's head takes one parameter set for {na} joints, got "
+                f"{params.n_sets} for {params.n_joints}."
+            )
+        if mode == "muscle":
+            stimulation = ReconstructedEMG.for_robot(robot) if stimulation is None else stimulation
+            if stimulation.n_joints != na:
+                raise InputError(
+                    f"the stimulation has {stimulation.n_joints} joints, the robot {na}."
+                )
+        if mode == "pd":
+            if wave is None:
+                raise InputError("the PD mode needs a joint wave to track (wave=JointWave(...)).")
+            if wave.n_joints != na:
+                raise InputError(f"the joint wave has {wave.n_joints} joints, the robot {na}.")
+        self.robot = robot
+        self.mode = mode
+        self.params = params
+        self.stimulation = stimulation if mode == "muscle" else None
+        self.wave = wave
+        self.kp, self.kd = (
+            float(validation.at_least(name, g, 0.0))
+            for name, g in zip(("PD stiffness", "PD damping"), pd_gains, strict=True)
+        )
+        self.activation_update = activation
+        self.w = rescaled_w() if w is None else float(validation.positive("w", w))
+        self.activation = np.zeros((na, 2))
+
+    def warm_up(self) -> None:
+        """Run the cycle's computation once and forget it: its compiled code is loaded
+        before the first real cycle, which would otherwise take tens of ms."""
+        saved = self.activation.copy()
+        zeros = np.zeros(self.robot.n_joints)
+        self.step(0.0, 1e-3, zeros, zeros)
+        self.activation = saved
+
+    def stimulation_at(self, time: float) -> np.ndarray:
+        """The stimulation (n, 2) at ``time`` (s) of the run, the set's time lag applied:
+        u(t - time_lag), as the engine applies it."""
+        na = self.robot.n_joints
+        if self.stimulation is None:
+            return np.zeros((na, 2))
+        t = np.array([time - float(self.params.time_lag[0])])
+        if isinstance(self.stimulation, RecordedEMG):
+            return self.stimulation.at(self.stimulation.time[0] + t, periodic=True)[0]
+        return self.stimulation.at(t)[0]
+
+    def max_stimulation(self) -> float:
+        """The largest stimulation the drive will give (for the Euler stability check)."""
+        if self.stimulation is None:
+            return 0.0
+        if isinstance(self.stimulation, RecordedEMG):
+            return float(self.stimulation.u.max())
+        return float(self.stimulation.amplitude)
+
+    def step(self, time: float, dt: float, theta: np.ndarray, theta_dot: np.ndarray) -> DriveOutput:
+        """The torques for the cycle at ``time`` (s) that lasts ``dt`` (s), from the joint
+        angles ``theta`` and velocities ``theta_dot`` (n,): the activation advances over
+        ``dt`` with the stimulation at ``time`` held, then the muscles' forces at the
+        measured state give the torque."""
+        na = self.robot.n_joints
+        theta = np.asarray(theta, dtype=float)
+        theta_dot = np.asarray(theta_dot, dtype=float)
+        zeros = np.zeros((na, 2))
+        if self.mode == "pd":
+            target, rate = self.wave.angles_and_rates(time)
+            torque = self.kp * (target[0] - theta) + self.kd * (rate[0] - theta_dot)
+            return DriveOutput(torque, zeros, zeros, zeros, zeros, zeros, zeros)
+        u = self.stimulation_at(time) if self.mode == "muscle" else zeros
+        p = self.params
+        torque, lengths, velocity, force, energy = _muscles(
+            self.activation,
+            u,
+            dt,
+            self.activation_update == "euler",
+            theta,
+            theta_dot,
+            self.robot.segment_lengths,
+            p.f_max[0],
+            p.l_opt[0],
+            p.r[0],
+            self.w,
+            V_MAX_PER_L_OPT,
+        )
+        return DriveOutput(torque, u, self.activation.copy(), lengths, velocity, force, energy)
+
+
+@njit(cache=True)
+def _muscles(activation, u, dt, euler, theta, theta_dot, d, f_max, l_opt, r, w, v_rel):
+    """Advance ``activation`` (n, 2) in place over ``dt`` with ``u`` held, then the two
+    muscles' lengths, velocities, forces and metabolic rates and the joint torque at each
+    joint's measured state, with the engine's kernels. A muscle more than fully active
+    (explicit Euler past its stability limit) acts as fully active: its force uses the
+    activation clipped to [0, 1]."""
+    n = theta.size
+    torque = np.empty(n)
+    lengths = np.empty((n, 2))
+    velocity = np.empty((n, 2))
+    force = np.empty((n, 2))
+    energy = np.empty((n, 2))
+    for j in range(n):
+        tan_half = math.tan(0.5 * theta[j])
+        l_left, l_right = muscle_lengths_kernel(tan_half, d[j], r[j])
+        v_left = length_rate_kernel(tan_half, r[j]) * theta_dot[j]
+        lengths[j, 0], lengths[j, 1] = l_left, l_right
+        velocity[j, 0], velocity[j, 1] = v_left, -v_left
+        for s in range(2):
+            a = activation[j, s]
+            if euler:
+                a = activation_step_euler_kernel(a, u[j, s], dt, B_ACTIVATION, T_ACTIVATION)
+            else:
+                a = activation_step_exact_kernel(a, u[j, s], dt, B_ACTIVATION, T_ACTIVATION)
+            activation[j, s] = a
+            a = min(max(a, 0.0), 1.0)
+            l, v = lengths[j, s], velocity[j, s]
+            f_ce, f_pe, _, _ = muscle_state_kernel(a, l, v, f_max[j], l_opt[j], w, v_rel)
+            force[j, s] = f_ce + f_pe
+            energy[j, s] = metabolic_rate_kernel(
+                UMBERGER_2010,
+                u[j, s],
+                a,
+                l,
+                v,
+                f_ce,
+                f_ce + f_pe,
+                f_max[j],
+                l_opt[j],
+                w,
+                v_rel,
+                SLOW_FIBRE_FRACTION,
+                True,
+            )[3]
+        torque[j] = joint_torque_kernel(force[j, 0], force[j, 1], r[j])
+    return torque, lengths, velocity, force, energy

@@ -1,0 +1,231 @@
+"""A robot run put together: the bus (a real adapter through python-can, or python-can's
+in-process virtual bus with the emulated robot on its other end), the link and its clock,
+the controller, and what comes out (the cycle log, and for an emulated run the body's
+motion as a `salamuscle.Trajectory`, so that it is analysed and reported as a swim is)."""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import can
+import numpy as np
+import pandas as pd
+
+from salamuscle import validation
+from salamuscle.emg import ReconstructedEMG, default_phase_lag_profile
+from salamuscle.errors import InputError
+from salamuscle.morphology import Robot
+from salamuscle.robot.config import RobotConfig
+from salamuscle.robot.controller import Controller, LoopSettings, RunSummary
+from salamuscle.robot.cyclelog import SIDES, CycleLog
+from salamuscle.robot.drive import Drive
+from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
+from salamuscle.robot.link import RealTimeLink, SimulatedLink
+from salamuscle.robot.protocol import Codec
+from salamuscle.simulate import JointLimits, SimulationInputs, Trajectory
+from salamuscle.water import Water
+
+CLOCKS = ("simulated", "real")
+# kg*m^2: the emulated modules' motors, rotor inertia seen through the gearbox. The thesis
+# gives none; a small coreless motor (about 5e-8 kg*m^2) behind a 1:300 gearbox gives a few
+# 1e-3. Without it the plant's joints are so light that no period the thesis used is stable
+# (docs/robot.md, "The emulated robot").
+DEFAULT_MOTOR_ARMATURE = 5e-3
+RECORD_INTERVAL = 0.01  # s, the trajectory's grid, as `simulate`'s default
+
+
+# The thesis' robot test (5.4): a constant lag of about 54 degrees from joint to joint, at
+# 0.5 Hz, on the robot-test muscles (`parameter_file.NAMED_SETS["robot-test"]`).
+ROBOT_TEST_LAG_DEG = 54.0
+ROBOT_TEST_FREQUENCY = 0.5
+
+
+def robot_test_stimulation(
+    robot: Robot,
+    frequency: float = ROBOT_TEST_FREQUENCY,
+    lag_per_joint_deg: float = ROBOT_TEST_LAG_DEG,
+) -> ReconstructedEMG:
+    """The reconstructed EMG with a constant lag of ``lag_per_joint_deg`` degrees from
+    each joint to the next (the thesis' robot test), at ``frequency`` Hz."""
+    lag = float(validation.finite("lag per joint", lag_per_joint_deg, " degrees"))
+    spacing = float(np.mean(np.diff(robot.joint_positions_bl))) if robot.n_joints > 1 else 1.0
+    profile = default_phase_lag_profile(lag / 360.0 / spacing)
+    return ReconstructedEMG.for_robot(robot, frequency=frequency, phase_lag=profile)
+
+
+def open_bus(config: RobotConfig) -> can.BusABC:
+    """The python-can bus of ``config.bus``; an adapter that cannot be opened is an
+    InputError naming the interface and channel."""
+    bus = config.bus
+    try:
+        return can.Bus(interface=bus.interface, channel=bus.channel, bitrate=bus.bitrate)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        raise InputError(
+            f"cannot open the CAN interface {bus.interface!r} on channel {bus.channel!r}: {exc}"
+        ) from None
+
+
+def run_robot(
+    config: RobotConfig,
+    drive: Drive,
+    loop: LoopSettings,
+    should_stop: Callable[[], bool] = lambda: False,
+) -> RunSummary:
+    """Run the loop on the real bus of ``config`` in real time."""
+    bus = open_bus(config)
+    try:
+        log = CycleLog(drive.robot.n_joints, loop.period_s)
+        return Controller(RealTimeLink(bus), Codec(config), drive, loop, log).run(should_stop)
+    finally:
+        bus.shutdown()
+
+
+@dataclass(frozen=True)
+class EmulatedRun:
+    """An emulated run: the controller's ``summary``, its cycle ``log``, the body's
+    ``trajectory`` and the ``emulator`` (what its modules received and dropped)."""
+
+    summary: RunSummary
+    log: pd.DataFrame
+    trajectory: Trajectory
+    emulator: EmulatedRobot
+
+
+def emulate(
+    robot: Robot,
+    drive: Drive,
+    loop: LoopSettings,
+    config: RobotConfig | None = None,
+    *,
+    timing: Timing | None = None,
+    faults: Faults | None = None,
+    clock: str = "simulated",
+    water: Water | None = None,
+    motor_armature: float = DEFAULT_MOTOR_ARMATURE,
+    plant_dt: float = 1e-3,
+    should_stop: Callable[[], bool] = lambda: False,
+    on_start: Callable[[EmulatedRobot], None] = lambda emulator: None,
+) -> EmulatedRun:
+    """Run ``drive`` with ``loop`` against ``robot`` emulated behind a python-can virtual
+    bus (the interface of ``config`` is not used; its protocol and bit rate are), on the
+    ``"simulated"`` clock (deterministic) or the ``"real"`` one (a thread keeps the
+    emulator up with the wall clock). ``on_start`` is called once the emulator runs."""
+    if clock not in CLOCKS:
+        raise InputError(f"clock must be 'simulated' or 'real', got {clock!r}.")
+    config = RobotConfig.default() if config is None else config
+    timing = Timing() if timing is None else timing
+    channel = f"salamuscle-{uuid.uuid4()}"  # a bus of its own: runs in one process stay apart
+    simulated = clock == "simulated"
+    head = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    try:
+        emulator = EmulatedRobot(
+            robot,
+            config,
+            side,
+            timing,
+            faults,
+            water=water,
+            dt=plant_dt,
+            motor_armature=motor_armature,
+        )
+        if simulated:
+            link = SimulatedLink(
+                head, emulator, timing.head_send_s, timing.head_receive_s, timing.head_compute_s
+            )
+        else:
+            link = RealTimeLink(head)
+            emulator.start_realtime()
+        on_start(emulator)
+        log = CycleLog(robot.n_joints, loop.period_s)
+        try:
+            summary = Controller(link, Codec(config), drive, loop, log).run(should_stop)
+        finally:
+            emulator.finish(link.now() + 0.02 if simulated else None)
+    finally:
+        head.shutdown()
+        side.shutdown()
+    frame = log.frame()
+    return EmulatedRun(summary, frame, emulated_trajectory(emulator, frame, drive, water), emulator)
+
+
+def emulated_trajectory(
+    emulator: EmulatedRobot, log: pd.DataFrame, drive: Drive, water: Water | None = None
+) -> Trajectory:
+    """The emulated body's motion on a 10 ms grid, as a batch of one: the plant's states
+    interpolated linearly, the torques its motors applied, and the head's muscle records
+    (stimulation, activation, lengths, velocities, forces, metabolic rates) held from each
+    cycle to the next. ``inputs`` names the robot, the drive's parameters and stimulation;
+    its mode is the drive's."""
+    states = emulator.record
+    times = np.array([s.time for s in states])
+    end = times[-1]
+    grid = np.arange(0.0, end + 1e-9, RECORD_INTERVAL)
+    robot = emulator.robot
+    na = robot.n_joints
+
+    def along(values: np.ndarray) -> np.ndarray:
+        flat = values.reshape(values.shape[0], -1)
+        out = np.stack([np.interp(grid, times, flat[:, c]) for c in range(flat.shape[1])], 1)
+        return out.reshape(grid.size, *values.shape[1:])[None]
+
+    pose = np.array([s.head_pose[0] for s in states])
+    pose[:, 2] = np.unwrap(pose[:, 2])
+    angles = np.array([s.joint_angles[0] for s in states])
+    applied = np.zeros((len(states), angles.shape[1]))
+    applied[:, :na] = np.array([s.applied[0] for s in states])
+    cycles = log["t_start_s"].to_numpy() if len(log) else np.zeros(1)
+    held = np.clip(np.searchsorted(cycles, grid, side="right") - 1, 0, None)
+
+    def muscles(name: str, unit: str = "") -> np.ndarray:
+        if not len(log):
+            return np.zeros((1, grid.size, na, 2))
+        columns = [[f"{name}_{side}_{j + 1}{unit}" for side in SIDES] for j in range(na)]
+        values = np.stack([log[c].to_numpy() for c in np.array(columns).ravel()], axis=1)
+        return values.reshape(len(log), na, 2)[held][None]
+
+    # Time beyond the stops, from the plant's states (they come at least once a cycle).
+    beyond = np.abs(angles) > JointLimits().angle
+    energy_rate = muscles("energy_rate", "_w")
+    energy = (
+        np.trapezoid(energy_rate[0], grid, axis=0)[None] if grid.size > 1 else energy_rate[0, :1]
+    )
+    ok = np.array([bool(states[-1].ok[0])])
+    inputs = SimulationInputs(
+        robot,
+        drive.params,
+        drive.stimulation,
+        drive.mode,
+        drive.wave,
+        Water() if water is None else water,
+        float(end),
+        emulator.plant.dt,
+        "bdf2",
+        drive.w,
+        "analytic",
+        drive.activation_update,
+        "umberger2010",
+        JointLimits(),
+    )
+    return Trajectory(
+        time=grid,
+        head_pose=along(pose),
+        head_velocity=along(np.array([s.head_velocity[0] for s in states])),
+        joint_angles=along(angles),
+        joint_velocities=along(np.array([s.joint_velocities[0] for s in states])),
+        points=along(np.array([s.points[0] for s in states])),
+        stimulation=muscles("stimulation"),
+        activation=muscles("activation"),
+        muscle_length=muscles("length", "_m"),
+        muscle_velocity=muscles("velocity", "_m_s"),
+        muscle_force=muscles("force", "_n"),
+        joint_torque=along(applied),
+        energy_rate=energy_rate,
+        energy=energy,
+        stop_time=(beyond[1:] * np.diff(times)[:, None]).sum(axis=0)[None],
+        angle_range=np.stack([angles.min(axis=0), angles.max(axis=0)], axis=-1)[None],
+        ok=ok,
+        inputs=inputs,
+    )

@@ -1,0 +1,342 @@
+"""The studies of thesis chapter 5 on the emulated robot (simulated clock, default
+latencies), written as one report: the loop-time ladder (5.3), stability against the
+control period and the activation update (fig 5.1, 5.4), and faults (5.3.5, 5.5).
+
+Every number comes from a run of the controller against the emulated modules; the
+thesis' figures stand beside them where it gives some.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from salamuscle import __version__, analysis, morphology
+from salamuscle.output_folder import check_replaceable, write_staged
+from salamuscle.robot.controller import LoopSettings
+from salamuscle.robot.cyclelog import n_joints, timing
+from salamuscle.robot.drive import Drive
+from salamuscle.robot.emulator import Faults, Timing
+from salamuscle.robot.session import EmulatedRun, emulate, robot_test_stimulation
+from salamuscle.simulate import MuscleParameters
+
+MARKER = "study.json"
+# Thesis 5.3: the loop time of each step, 8 modules, ms (low, high).
+LADDER = (
+    ("poll angle, speed, torque; ack", "poll", True, True, (30.0, 30.0)),
+    ("poll angle; ack", "poll", False, True, (15.0, 15.0)),
+    ("poll angle; no ack", "poll", False, False, (11.5, 11.5)),
+    ("broadcast; no ack", "broadcast", False, False, (5.0, 7.0)),
+)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """How long and how many: the stability sweep's periods (s), frequencies (Hz), run
+    length (s), and the fault runs' length (s)."""
+
+    periods: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02, 0.03, 0.04)
+    frequencies: tuple[float, ...] = (0.5, 1.0)
+    sweep_s: float = 10.0
+    faults_s: float = 10.0
+
+    @classmethod
+    def quick(cls) -> Plan:
+        return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0)
+
+
+def _robot_test_drive(robot, frequency: float, activation: str = "exact") -> Drive:
+    stimulation = robot_test_stimulation(robot, frequency)
+    return Drive(
+        robot,
+        "muscle",
+        MuscleParameters.uniform(robot.n_joints),
+        stimulation,
+        activation=activation,
+    )
+
+
+def loop_time_ladder(robot=None, seconds: float = 0.4) -> list[dict]:
+    """The mean cycle time of each step of `LADDER`, the loop running back to back (a 1 ms
+    period it cannot keep), against the thesis' figures."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    rows = []
+    for step, read, speed_torque, ack, (low, high) in LADDER:
+        loop = LoopSettings(
+            period_s=1e-3,
+            duration_s=seconds,
+            read=read,
+            read_speed_torque=speed_torque,
+            ack=ack,
+            read_timeout_s=0.05,
+            ack_timeout_s=0.05,
+        )
+        run = emulate(robot, _robot_test_drive(robot, 0.5), loop)
+        mean = timing(run.log).mean_s
+        rows.append(
+            {
+                "step": step,
+                "emulated_ms": mean["cycle_s"] * 1e3,
+                "read_ms": mean["read_s"] * 1e3,
+                "write_ms": mean["write_s"] * 1e3,
+                "thesis_low_ms": low,
+                "thesis_high_ms": high,
+                "within_20_percent": 0.8 * low <= mean["cycle_s"] * 1e3 <= 1.2 * high,
+            }
+        )
+    return rows
+
+
+def _gait(run: EmulatedRun, frequency: float, transient: float) -> dict:
+    """What a run did over its window: amplitude, speed, peak torque, whether an activation
+    left [0, 1] (an explicit update overshooting or diverging), and whether the gait was
+    stable (no stop, no joint at the guard, torques clamped in under 5 % of the cycles)."""
+    log = run.log
+    n = n_joints(log)
+    window = log["t_start_s"].to_numpy() >= transient
+    torque = np.abs(log[[f"torque_{j}" for j in range(1, n + 1)]].to_numpy()[window])
+    clamped = log[[f"clamped_{j}" for j in range(1, n + 1)]].to_numpy()[window].any(axis=1)
+    guarded = log[[f"guarded_{j}" for j in range(1, n + 1)]].to_numpy()[window].any()
+    activation = log[[c for c in log if c.startswith("activation_")]].to_numpy()
+    amplitude = speed = math.nan
+    if run.trajectory.time[-1] - transient >= 1.0 / frequency:  # a stopped run may be short
+        result = analysis.analyse(run.trajectory, transient=transient, frequency=frequency)[0]
+        amplitude, speed = float(np.mean(result.amplitude_rad)), result.speed_bl_per_s
+    t = timing(log)
+    outside = bool(activation.min() < -1e-9 or activation.max() > 1 + 1e-9)
+    stable = run.summary.stop_reason is None and not guarded and clamped.mean() < 0.05
+    return {
+        "amplitude_rad": amplitude,
+        "speed_bl_per_s": speed,
+        "peak_torque_nm": float(torque.max()) if torque.size else math.nan,
+        "clamped_fraction": float(clamped.mean()) if clamped.size else math.nan,
+        "guarded": bool(guarded),
+        "activation_outside_0_1": outside,
+        "mean_cycle_ms": t.mean_s["cycle_s"] * 1e3,
+        "mean_period_ms": t.mean_period_s * 1e3,
+        "overruns": t.overruns,
+        "stop_reason": run.summary.stop_reason,
+        "stable": bool(stable),
+    }
+
+
+def stability_sweep(plan: Plan, robot=None, progress=lambda text: None) -> list[dict]:
+    """The thesis' robot-test muscles at each frequency and period of ``plan``, with the
+    exact and the explicit Euler activation update."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    rows = []
+    for f in plan.frequencies:
+        for period in plan.periods:
+            for activation in ("exact", "euler"):
+                progress(f"stability: {f:g} Hz, {period * 1e3:g} ms, {activation}")
+                loop = LoopSettings(period_s=period, duration_s=plan.sweep_s)
+                run = emulate(robot, _robot_test_drive(robot, f, activation), loop)
+                row = {"frequency_hz": f, "period_ms": period * 1e3, "activation": activation}
+                rows.append(row | _gait(run, f, plan.sweep_s / 2))
+    return rows
+
+
+FAULTS = (
+    ("none", Faults()),
+    ("20 % of replies lost", Faults(lost_reply_probability=0.2, seed=1)),
+    ("every reply 3 ms late", Faults(late_reply_s=3e-3)),
+    ("module 4 dies at 3 s", Faults(dead_modules={4: 3.0})),
+    ("modules 2, 4, 6 die at 3 s", Faults(dead_modules={2: 3.0, 4: 3.0, 6: 3.0})),
+    ("another node fills half the bus, 4000 frames/s", Faults(flood_frames_per_s=4000.0)),
+    ("no pause between torque frames, a fast head", None),
+)
+
+
+def fault_runs(plan: Plan, robot=None, progress=lambda text: None) -> list[dict]:
+    """The robot test at 0.5 Hz, 8 ms, with each fault of `FAULTS`: the gait, and what the
+    safety functions did."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    rows = []
+    for name, faults in FAULTS:
+        progress(f"faults: {name}")
+        loop = LoopSettings(period_s=0.008, duration_s=plan.faults_s)
+        timing_ = Timing()
+        if faults is None:  # the head hands frames over at once: its buffer overflows
+            loop = replace(loop, torque_pause_s=0.0)
+            timing_ = replace(timing_, head_send_s=0.0, head_tx_buffer=2)
+            faults = Faults()
+        run = emulate(robot, _robot_test_drive(robot, 0.5), loop, timing=timing_, faults=faults)
+        log = run.log
+        n = n_joints(log)
+        missing = int((log["answered"] < n).sum())
+        silent = log[[f"silent_{j}" for j in range(1, n + 1)]].to_numpy()
+        first_silent = float(log["t_start_s"][silent.any(axis=1)].iloc[0]) if silent.any() else None
+        rows.append(
+            {"fault": name}
+            | _gait(run, 0.5, min(plan.faults_s / 2, 4.0))
+            | {
+                "cycles_missing_answers": missing,
+                "first_silent_s": first_silent,
+                "dropped_frames": int(sum(run.emulator.dropped.values())),
+                "rejected_frames": int(sum(run.summary.rejected.values())),
+            }
+        )
+    return rows
+
+
+def write_studies(
+    out: Path,
+    plan: Plan | None = None,
+    overwrite: bool = False,
+    progress: Callable[[str], None] = lambda text: None,
+) -> Path:
+    """Run the three studies of ``plan`` (default: the full one) and write
+    ``out/index.html`` (tables, figures) and ``out/study.json`` (every number); returns the
+    page's path. A folder holding an earlier study is only replaced with ``overwrite``."""
+    from salamuscle.report.html import Figure, Section, Table, write_page
+    from salamuscle.report.robot_figures import faults_figure, ladder_figure, stability_figure
+
+    out = Path(out)
+    check_replaceable(out, MARKER, overwrite, "a robot study")
+    plan = Plan() if plan is None else plan
+    progress("the loop-time ladder")
+    ladder = loop_time_ladder()
+    sweep = stability_sweep(plan, progress=progress)
+    faults = fault_runs(plan, progress=progress)
+
+    def write(folder: Path) -> list[Path]:
+        files = [folder / MARKER]
+        (folder / MARKER).write_text(
+            json.dumps(
+                {"version": __version__, "ladder": ladder, "stability": sweep, "faults": faults},
+                indent=2,
+            )
+            + "\n",
+            encoding="utf-8",
+        )
+        ladder_png = ladder_figure(ladder, folder / "ladder.png")
+        stability_png = stability_figure(sweep, folder / "stability.png")
+        faults_png = faults_figure(faults, folder / "faults.png")
+        files += [ladder_png, stability_png, faults_png]
+        sections = [
+            Section(
+                "The loop-time ladder (thesis 5.3)",
+                notes=[
+                    "Eight modules; the loop runs back to back. The emulator's latencies "
+                    "(docs/robot.md) were chosen so that this ladder comes out: the head's "
+                    "0.44 ms per frame sent, 0.05 ms per frame taken in, 0.3 ms of "
+                    "computation, a module's I2C transaction of 0.33 ms, 1 Mbit/s."
+                ],
+                tables=[
+                    Table(
+                        "Loop time per step (ms)",
+                        ["step", "emulated", "read", "write", "thesis", "within 20 %"],
+                        [
+                            [
+                                r["step"],
+                                r["emulated_ms"],
+                                r["read_ms"],
+                                r["write_ms"],
+                                f"{r['thesis_low_ms']:g}-{r['thesis_high_ms']:g}",
+                                "yes" if r["within_20_percent"] else "no",
+                            ]
+                            for r in ladder
+                        ],
+                    )
+                ],
+                figures=[Figure(ladder_png, "Emulated loop time against the thesis'.")],
+            ),
+            Section(
+                "Stability against the control period (thesis fig 5.1, 5.4)",
+                notes=[
+                    "The thesis' robot-test muscles (F_max 30 N, l_opt 0.090 m, r 0.095 m, "
+                    "a 54 degree lag per joint), broadcast reads without acknowledge. A "
+                    "period shorter than the loop (about 5.5 ms) runs back to back. Unstable: "
+                    "a watchdog stop, a joint at its guard, or torques clamped in 5 % of the "
+                    "cycles or more. An activation outside [0, 1] (explicit Euler overshooting "
+                    "or diverging) has a column of its own."
+                ],
+                tables=[
+                    Table(
+                        "Stability",
+                        [
+                            "Hz",
+                            "period (ms)",
+                            "activation",
+                            "actual period (ms)",
+                            "amplitude (rad)",
+                            "U (BL/s)",
+                            "peak torque (N*m)",
+                            "clamped",
+                            "activation outside [0, 1]",
+                            "stable",
+                        ],
+                        [
+                            [
+                                r["frequency_hz"],
+                                r["period_ms"],
+                                r["activation"],
+                                r["mean_period_ms"],
+                                r["amplitude_rad"],
+                                r["speed_bl_per_s"],
+                                r["peak_torque_nm"],
+                                r["clamped_fraction"],
+                                "yes" if r["activation_outside_0_1"] else "no",
+                                "yes" if r["stable"] else "no",
+                            ]
+                            for r in sweep
+                        ],
+                    )
+                ],
+                figures=[Figure(stability_png, "Gait and peak torque against the period.")],
+            ),
+            Section(
+                "Faults (thesis 5.3.5, 5.5)",
+                notes=[
+                    "0.5 Hz, an 8 ms period. The watchdog gives a module silent for 3 cycles "
+                    "zero torque, and stops the run when more than 2 are silent."
+                ],
+                tables=[
+                    Table(
+                        "Faults",
+                        [
+                            "fault",
+                            "amplitude (rad)",
+                            "U (BL/s)",
+                            "cycles missing answers",
+                            "first silent (s)",
+                            "dropped frames",
+                            "stop",
+                            "stable",
+                        ],
+                        [
+                            [
+                                r["fault"],
+                                r["amplitude_rad"],
+                                r["speed_bl_per_s"],
+                                r["cycles_missing_answers"],
+                                r["first_silent_s"],
+                                r["dropped_frames"],
+                                r["stop_reason"] or "",
+                                "yes" if r["stable"] else "no",
+                            ]
+                            for r in faults
+                        ],
+                    )
+                ],
+                figures=[Figure(faults_png, "The gait, and the answers missed, with each fault.")],
+            ),
+        ]
+        files.append(
+            write_page(
+                folder / "index.html",
+                "The robot emulated: studies",
+                sections,
+                f"salamuscle {__version__}",
+            )
+        )
+        return files
+
+    progress("writing the report")
+    write_staged(out, write)
+    return out / "index.html"

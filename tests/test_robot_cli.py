@@ -1,0 +1,162 @@
+"""`salamuscle robot`: the emulated robot from the command line, Ctrl-C on a real
+subprocess (zero torques to every module, checked on the bus), a run on a bus through
+python-can, the cycle log's plots, and bad input refused before anything is sent."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import uuid
+
+import can
+import pytest
+from clirun import cli
+
+from salamuscle import morphology
+from salamuscle.robot.config import RobotConfig
+from salamuscle.robot.emulator import EmulatedRobot, Timing
+
+
+@pytest.fixture(scope="module")
+def emulated(tmp_path_factory):
+    out = tmp_path_factory.mktemp("robot") / "emulated"
+    done = cli("robot", "emulate", "--duration", "5", "--out", out)
+    assert done.returncode == 0, done.stdout + done.stderr
+    return out, done.stdout
+
+
+def test_a_newcomer_sees_the_emulated_robot_swim(emulated):
+    out, printed = emulated
+    for name in ("report.html", "animation.gif", "metrics.json", "cycles.parquet",
+                 "figures/angles.png"):  # fmt: skip
+        assert (out / name).stat().st_size > 100, name
+    assert "Control loop: 625 cycles" in printed  # 5 s at the default 8 ms
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["speed_bl_per_s"] > 0.05 and metrics["limit_warnings"] == []
+    assert "on the emulated robot" in metrics["run"]["parameters"]["source"]
+
+
+def test_the_cycle_log_is_plotted(emulated, tmp_path):
+    out, _ = emulated
+    done = cli("robot", "log", out / "cycles.parquet", "--out", tmp_path / "plots")
+    assert done.returncode == 0, done.stderr
+    assert "625 cycles" in done.stdout and "overruns" in done.stdout
+    assert (tmp_path / "plots" / "cycle_times.png").stat().st_size > 1000
+    assert (tmp_path / "plots" / "joints.png").stat().st_size > 1000
+    bad = tmp_path / "log.txt"
+    bad.write_text("x")
+    refused = cli("robot", "log", bad)
+    assert refused.returncode == 2 and ".parquet or .csv" in refused.stderr
+
+
+def test_ctrl_c_sends_zero_torque_to_every_module(tmp_path):
+    frames = tmp_path / "frames.csv"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "salamuscle", "robot", "emulate", "--clock", "real",
+         "--duration", "120", "--record-frames", str(frames), "--no-animation",
+         "--out", str(tmp_path / "out")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=os.environ | {"PYTHONUNBUFFERED": "1"},
+    )  # fmt: skip
+    try:
+        line = process.stdout.readline()
+        while line and "running the emulated robot" not in line:
+            line = process.stdout.readline()
+        assert line, process.stderr.read()
+        time.sleep(1.0)  # the loop is swimming: torques are being sent
+        process.send_signal(signal.SIGINT)
+        _, stderr = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == 130, stderr
+    with open(frames, newline="") as f:
+        commands = [r for r in csv.DictReader(f) if r["kind"] == "torque_command"]
+    last = {}
+    for row in commands:
+        last[row["module"]] = float(row["value"])
+    assert len(commands) > 8 * 20  # it ran for a while before Ctrl-C
+    assert last == {str(m): 0.0 for m in range(1, 9)}
+    assert any(float(r["value"]) != 0.0 for r in commands)  # not zeros all along
+
+
+def test_a_run_on_a_bus_through_python_can(tmp_path):
+    """`robot run` opens the configured interface with python-can; here the virtual one,
+    with emulated modules listening on its channel in real time."""
+    channel = f"test-{uuid.uuid4()}"
+    side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    robot = EmulatedRobot(morphology.preset("salamander"), RobotConfig.default(), side, Timing())
+    robot.start_realtime()
+    try:
+        done = cli(
+            "robot", "run", "--interface", "virtual", "--channel", channel, "--duration",
+            "0.5", "--period", "0.01", "--log", tmp_path / "run.csv",
+        )  # fmt: skip
+    finally:
+        robot.finish()
+        side.shutdown()
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "Control loop:" in done.stdout
+    assert (tmp_path / "run.csv").read_text().startswith("cycle,t_start_s")
+    kinds = {r.kind for r in robot.received}
+    assert kinds == {"position_request", "torque_command"}
+
+
+def _dup_config(tmp_path):
+    path = tmp_path / "dup.toml"
+    path.write_text(
+        '[bus]\ninterface = "virtual"\nchannel = "salamuscle"\nbitrate = 1000000\n'
+        '[protocol]\ndbc = "builtin"\nbroadcast = 31\nangle_counts_per_rad = 10430.0\n'
+        "speed_counts_per_rad_s = 1000.0\ntorque_counts_per_nm = 1000.0\n"
+        "[robot]\nmodule_ids = [1, 2, 3, 3, 5, 6, 7, 8]\n"
+    )
+    return path
+
+
+def _dbc_without_replies(tmp_path):
+    from importlib import resources
+
+    text = resources.files("salamuscle.robot").joinpath("data/salamander_modules.dbc")
+    kept, inside = [], False
+    for line in text.read_text().splitlines():  # the message block: BO_ and its SG_ lines
+        if line.startswith("BO_ "):
+            inside = "PositionReply" in line
+        elif not line.startswith(" SG_"):
+            inside = False
+        if not inside and "PositionReply" not in line:
+            kept.append(line)
+    path = tmp_path / "lab.dbc"
+    path.write_text("\n".join(kept) + "\n")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--interface", "bogus"], "interface"),
+        (["--channel", ""], "channel"),
+        (["--period", "0"], "period must be > 0"),
+        ("dup", "twice"),
+        ("dbc", "PositionReply"),
+    ],
+)
+def test_bad_input_is_refused_before_anything_is_sent(tmp_path, args, message):
+    if args == "dup":
+        args = ["--config", _dup_config(tmp_path)]
+    elif args == "dbc":
+        args = ["--dbc", _dbc_without_replies(tmp_path)]
+    listener = can.Bus(interface="virtual", channel="salamuscle")  # the default channel
+    try:
+        done = cli("robot", "run", *args, "--log", tmp_path / "log.csv")
+        heard = listener.recv(timeout=0.1)
+    finally:
+        listener.shutdown()
+    assert done.returncode == 2, done.stdout + done.stderr
+    assert message in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
+    assert heard is None
+    assert not (tmp_path / "log.csv").exists()

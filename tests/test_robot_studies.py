@@ -1,0 +1,31 @@
+"""The studies' report: every study run, its numbers in study.json, its figures on the page."""
+
+import json
+
+import pytest
+
+from salamuscle.errors import InputError
+from salamuscle.robot.studies import Plan, write_studies
+
+
+@pytest.mark.slow
+def test_a_small_study_writes_its_report(tmp_path):
+    out = tmp_path / "study"
+    page = write_studies(out, Plan((0.01, 0.03), (0.5,), 3.0, 4.0))
+    data = json.loads((out / "study.json").read_text())
+    assert [r["within_20_percent"] for r in data["ladder"]] == [True] * 4
+    sweep = {(r["period_ms"], r["activation"]): r for r in data["stability"]}
+    assert len(sweep) == 4 and sweep[(10.0, "exact")]["stable"]
+    assert sweep[(30.0, "euler")]["activation_outside_0_1"]  # above its 23.8 ms limit
+    assert not sweep[(30.0, "exact")]["activation_outside_0_1"]
+    faults = {r["fault"]: r for r in data["faults"]}
+    assert faults["none"]["cycles_missing_answers"] == 0 and faults["none"]["stable"]
+    assert 3.0 < faults["module 4 dies at 3 s"]["first_silent_s"] < 3.1
+    assert faults["module 4 dies at 3 s"]["stop_reason"] is None
+    assert "3 modules (joints 2, 4, 6)" in faults["modules 2, 4, 6 die at 3 s"]["stop_reason"]
+    assert faults["no pause between torque frames, a fast head"]["dropped_frames"] > 0
+    assert faults["20 % of replies lost"]["cycles_missing_answers"] > 0
+    html = page.read_text()
+    assert html.count("data:image/png") == 3
+    with pytest.raises(InputError, match="already holds a robot study"):
+        write_studies(out, Plan((0.01,), (0.5,), 3.0, 4.0))
