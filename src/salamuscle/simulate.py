@@ -300,12 +300,14 @@ def pack_joints(
     limits: JointLimits | None = None,
     motor_armature: float = 0.0,
 ) -> np.ndarray:
-    """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`); ``motor_armature``
-    (kg*m^2) is on the actuated joints only."""
+    """Joint table of the engine (n_joints_all, `JOINT_COLUMNS`), its values checked;
+    ``motor_armature`` (kg*m^2) is on the actuated joints only."""
     limits = JointLimits() if limits is None else limits
     n_links = len(links(robot))
     table = np.zeros((n_links - 1, forces.JOINT_COLUMNS))
-    table[:, forces.JOINT_DAMPING] = joint_damping
+    table[:, forces.JOINT_DAMPING] = float(
+        validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")
+    )
     table[: robot.n_joints, forces.JOINT_ARMATURE] = float(
         validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2")
     )
@@ -422,12 +424,7 @@ def simulate(
         )
     n_sets = params.n_sets
     link_table = pack_links(robot, water)
-    joint_table = pack_joints(
-        robot,
-        float(validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")),
-        joint_limits,
-        motor_armature,
-    )
+    joint_table = pack_joints(robot, joint_damping, joint_limits, motor_armature)
     w = rescaled_w() if w is None else float(validation.positive("w", w))
     if velocity not in ("analytic", "finite-difference"):
         raise InputError(f"velocity must be 'analytic' or 'finite-difference', got {velocity!r}.")
@@ -730,12 +727,7 @@ def simulate_inputs_for_torque(
     water = Water() if water is None else water
     na = robot.n_joints
     link_table = pack_links(robot, water)
-    joint_table = pack_joints(
-        robot,
-        float(validation.at_least("joint_damping", joint_damping, 0.0, " N*m*s/rad")),
-        joint_limits,
-        motor_armature,
-    )
+    joint_table = pack_joints(robot, joint_damping, joint_limits, motor_armature)
     stim_kind, onsets, duty, amplitude, frequency, table, table_t0 = _pack_stimulation(
         "torque", None, robot, 0, dt, 0.0
     )

@@ -137,17 +137,7 @@ def run_swim(
     fitting run's history, for instance; files it writes belong under ``folder``)."""
     out = Path(out)
     check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
-    progress("simulating")
-    traj = simulate(
-        setup.robot,
-        setup.params,
-        setup.stimulation,
-        setup.duration,
-        setup.dt,
-        water=setup.water,
-        w=setup.w,
-    )
-    return write_swim(setup, traj, out, overwrite, progress, extra_sections)
+    return write_swim(setup, _simulate(setup, progress), out, overwrite, progress, extra_sections)
 
 
 def write_swim(
@@ -183,8 +173,13 @@ def simulate_swim(
 ) -> tuple[Trajectory, analysis.SwimAnalysis, analysis.SwimAnalysis]:
     """The swim's trajectory and analysis, and the analysis of the robot with the target
     angles imposed; nothing is written."""
+    traj = _simulate(setup, progress)
+    return (traj, *analyse_swim(setup, traj, progress))
+
+
+def _simulate(setup: SwimSetup, progress: Callable[[str], None]) -> Trajectory:
     progress("simulating")
-    traj = simulate(
+    return simulate(
         setup.robot,
         setup.params,
         setup.stimulation,
@@ -193,7 +188,6 @@ def simulate_swim(
         water=setup.water,
         w=setup.w,
     )
-    return (traj, *analyse_swim(setup, traj, progress))
 
 
 def analyse_swim(
