@@ -228,6 +228,7 @@ def robot_emulate(
     """Run the same controller against the robot emulated in water: its log, and a swim
     report of the emulated body."""
     from salamuscle import morphology
+    from salamuscle.cli.swim import swim_table
     from salamuscle.output_folder import check_replaceable
     from salamuscle.robot.emulator import Faults, Timing
     from salamuscle.robot.session import DEFAULT_MOTOR_ARMATURE, emulate
@@ -297,11 +298,51 @@ def robot_emulate(
             highlight=False,
         )
         raise typer.Exit(1)
-    result = write_swim(setup, run.trajectory, out, overwrite)
+    result = write_swim(
+        setup, run.trajectory, out, overwrite, extra_sections=_loop_section(run, loop, latency)
+    )
+    console.print(swim_table(result))
     console.print(f"wrote {run.summary.log.write(out / 'cycles.parquet')}")
     for note in result.result.limit_warnings():
         console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
     console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
+
+
+def _loop_section(run, loop, latency: str):
+    """The report's section on the control loop of an emulated run."""
+
+    def sections(folder: Path, analysis) -> list:
+        from salamuscle.report.html import Figure, Section, Table
+        from salamuscle.report.robot_figures import cycle_log_figures
+        from salamuscle.robot.cyclelog import timing
+
+        t = timing(run.log)
+        cycle_png, joints_png = cycle_log_figures(run.log, folder / "figures")
+        rows = [[p[:-2], t.mean_s[p] * 1e3, t.max_s[p] * 1e3] for p in t.mean_s]
+        notes = [
+            f"The controller over the CAN bus of the emulated robot ({latency} latencies, "
+            f"simulated or real clock as asked): a {loop.period_s * 1e3:g} ms period, "
+            f"{loop.read} reads, acknowledge {'on' if loop.ack else 'off'}; {t.cycles} "
+            f"cycles, {t.overruns} overruns, mean period {t.mean_period_s * 1e3:.3f} ms, "
+            f"jitter {t.jitter_s * 1e3:.3f} ms; frames dropped "
+            f"{sum(run.emulator.dropped.values())}, rejected "
+            f"{sum(run.summary.rejected.values())} (docs/robot.md).",
+            *(f"Warning: {w}" for w in run.summary.warnings),
+            *([f"The run stopped: {run.summary.stop_reason}."] if run.summary.stop_reason else []),
+        ]
+        return [
+            Section(
+                "Robot loop",
+                notes=notes,
+                tables=[Table("Time of each phase (ms)", ["phase", "mean", "max"], rows)],
+                figures=[
+                    Figure(cycle_png, "Each phase's time per cycle, and their spread."),
+                    Figure(joints_png, "The angles measured and the torques sent."),
+                ],
+            )
+        ]
+
+    return sections
 
 
 def _dead_modules(specs: list[str]) -> dict[int, float]:

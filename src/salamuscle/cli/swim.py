@@ -110,14 +110,14 @@ def swim(
             bar.update(task, description=stage)
 
         result = run_swim(setup, out, overwrite, progress)
-    console.print(_swim_table(result))
+    console.print(swim_table(result))
     console.print(f"muscle parameters: {setup.params_source}", highlight=False)
     for note in result.result.limit_warnings():
         console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
     console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
 
 
-def _swim_table(result) -> Table:
+def swim_table(result) -> Table:
     r, target = result.result, result.setup.target
     table = Table(
         title=f"Swimming of robot {result.setup.robot.name!r} against the salamander",
