@@ -181,6 +181,7 @@ def robot_run(
 @clean_errors
 def robot_emulate(
     config: ConfigOption = None,
+    bitrate: BitrateOption = None,
     dbc: DbcOption = None,
     robot: RobotOption = "salamander",
     no_tail: NoTailOption = False,
@@ -235,7 +236,7 @@ def robot_emulate(
     from salamuscle.swim import RESULT_MARKER, prepare_swim, write_swim
 
     body = morphology.load_robot(robot, tail=not no_tail)
-    bus = _config(config, None, None, None, dbc)
+    bus = _config(config, None, None, bitrate, dbc)
     drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded)
     loop = _loop(
         period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
