@@ -30,6 +30,12 @@ RobotOption = Annotated[
 ]
 NoTailOption = Annotated[bool, typer.Option("--no-tail", help="Take the plastic tail off.")]
 OutOption = Annotated[Path, typer.Option("--out", help="Output folder (created if needed).")]
+AnimationOption = Annotated[
+    bool, typer.Option("--animation/--no-animation", help="Write the animation.")
+]
+OverwriteOption = Annotated[
+    bool, typer.Option("--overwrite", help="Replace an earlier result in the folder.")
+]
 
 
 def clean_errors(command):

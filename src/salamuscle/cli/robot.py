@@ -10,7 +10,16 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from salamuscle.cli.app import NoTailOption, RobotOption, app, clean_errors, console, errors
+from salamuscle.cli.app import (
+    AnimationOption,
+    NoTailOption,
+    OverwriteOption,
+    RobotOption,
+    app,
+    clean_errors,
+    console,
+    errors,
+)
 from salamuscle.errors import InputError
 
 robot_app = typer.Typer(
@@ -218,12 +227,8 @@ def robot_emulate(
         Path | None,
         typer.Option("--record-frames", help="CSV of every frame the modules received."),
     ] = None,
-    animation: Annotated[
-        bool, typer.Option("--animation/--no-animation", help="Write the animation.")
-    ] = True,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace an earlier result in the folder.")
-    ] = False,
+    animation: AnimationOption = True,
+    overwrite: OverwriteOption = False,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("robot-emulated"),
 ) -> None:
     """Run the same controller against the robot emulated in water: its log, and a swim

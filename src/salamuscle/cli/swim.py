@@ -11,7 +11,9 @@ from rich.table import Table
 
 from salamuscle import morphology, water
 from salamuscle.cli.app import (
+    AnimationOption,
     NoTailOption,
+    OverwriteOption,
     RobotOption,
     app,
     clean_errors,
@@ -72,12 +74,8 @@ def swim(
         float | None,
         typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
     ] = None,
-    animation: Annotated[
-        bool, typer.Option("--animation/--no-animation", help="Write the animation.")
-    ] = True,
-    overwrite: Annotated[
-        bool, typer.Option("--overwrite", help="Replace an earlier result in the folder.")
-    ] = False,
+    animation: AnimationOption = True,
+    overwrite: OverwriteOption = False,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("swim"),
 ) -> None:
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
