@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from salamuscle import analysis, morphology
+from salamuscle.robot import defaults
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings
 from salamuscle.robot.cyclelog import CycleLog
@@ -18,7 +19,7 @@ from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import Faults, Timing
 from salamuscle.robot.protocol import Codec
 from salamuscle.robot.safety import SafetySettings
-from salamuscle.robot.session import DEFAULT_MOTOR_ARMATURE, emulate, robot_test_stimulation
+from salamuscle.robot.session import emulate, robot_test_stimulation
 from salamuscle.robot.studies import loop_time_ladder
 from salamuscle.simulate import MuscleParameters, simulate
 
@@ -39,7 +40,7 @@ def test_with_nothing_between_them_the_controller_swims_like_the_engine():
     run = emulate(ROBOT, drive, loop, timing=Timing.ideal(), plant_dt=5e-4)
     ours = analysis.analyse(run.trajectory, transient=2.0, frequency=1.0)[0]
     engine = simulate(
-        ROBOT, drive.params, drive.stimulation, 4.0, 2e-3, motor_armature=DEFAULT_MOTOR_ARMATURE
+        ROBOT, drive.params, drive.stimulation, 4.0, 2e-3, motor_armature=defaults.MOTOR_ARMATURE
     )
     theirs = analysis.analyse(engine, transient=2.0)[0]
     np.testing.assert_allclose(ours.amplitude_rad, theirs.amplitude_rad, rtol=0.05)

@@ -21,6 +21,7 @@ from salamuscle.cli.app import (
     errors,
 )
 from salamuscle.errors import InputError
+from salamuscle.robot import defaults
 
 robot_app = typer.Typer(
     help="The muscles on the modular robot over CAN, or on the robot emulated.",
@@ -153,17 +154,17 @@ def robot_run(
     no_tail: NoTailOption = False,
     mode: ModeOption = "muscle",
     params: ParamsOption = "robot-test",
-    frequency: FrequencyOption = 0.5,
-    lag_per_joint: LagOption = 54.0,
-    period: PeriodOption = 0.008,
+    frequency: FrequencyOption = defaults.FREQUENCY,
+    lag_per_joint: LagOption = defaults.LAG_PER_JOINT_DEG,
+    period: PeriodOption = defaults.PERIOD_S,
     duration: DurationOption = 10.0,
     read: ReadOption = "broadcast",
     read_speed_torque: SpeedTorqueOption = False,
     ack: AckOption = False,
     activation: ActivationOption = "exact",
-    torque_limit: TorqueLimitOption = 1.5,
-    angle_guard: GuardOption = 1.3,
-    velocity_filter: FilterOption = 0.0,
+    torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
+    angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
+    velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
     recorded: RecordedOption = None,
     log: LogOption = Path("robot-run.parquet"),
 ) -> None:
@@ -196,17 +197,17 @@ def robot_emulate(
     no_tail: NoTailOption = False,
     mode: ModeOption = "muscle",
     params: ParamsOption = "robot-test",
-    frequency: FrequencyOption = 0.5,
-    lag_per_joint: LagOption = 54.0,
-    period: PeriodOption = 0.008,
+    frequency: FrequencyOption = defaults.FREQUENCY,
+    lag_per_joint: LagOption = defaults.LAG_PER_JOINT_DEG,
+    period: PeriodOption = defaults.PERIOD_S,
     duration: DurationOption = 10.0,
     read: ReadOption = "broadcast",
     read_speed_torque: SpeedTorqueOption = False,
     ack: AckOption = False,
     activation: ActivationOption = "exact",
-    torque_limit: TorqueLimitOption = 1.5,
-    angle_guard: GuardOption = 1.3,
-    velocity_filter: FilterOption = 0.0,
+    torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
+    angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
+    velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
     recorded: RecordedOption = None,
     clock: Annotated[
         str, typer.Option(help="simulated (deterministic, fast) or real (the wall clock).")
@@ -237,7 +238,7 @@ def robot_emulate(
     from salamuscle.cli.swim import swim_table
     from salamuscle.output_folder import check_replaceable
     from salamuscle.robot.emulator import Faults, Timing
-    from salamuscle.robot.session import DEFAULT_MOTOR_ARMATURE, emulate
+    from salamuscle.robot.session import emulate
     from salamuscle.swim import RESULT_MARKER, prepare_swim, write_swim
 
     body = morphology.load_robot(robot, tail=not no_tail)
@@ -284,7 +285,9 @@ def robot_emulate(
                 timing=Timing.ideal() if latency == "ideal" else Timing(),
                 faults=faults,
                 clock=clock,
-                motor_armature=DEFAULT_MOTOR_ARMATURE if motor_armature is None else motor_armature,
+                motor_armature=defaults.MOTOR_ARMATURE
+                if motor_armature is None
+                else motor_armature,
                 should_stop=announce,
                 on_start=lambda emulator: holder.update(emulator=emulator),
             )

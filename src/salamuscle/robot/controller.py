@@ -27,6 +27,7 @@ import numpy as np
 from salamuscle import validation
 from salamuscle.errors import InputError
 from salamuscle.muscle import euler_stability_limit
+from salamuscle.robot import defaults
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.link import Link
 from salamuscle.robot.protocol import Codec
@@ -44,7 +45,7 @@ class LoopSettings:
     awaited up to ``ack_timeout_s``; ``torque_pause_s`` between torque frames;
     ``velocity_filter_s`` the velocity filter's time constant; ``safety``."""
 
-    period_s: float = 0.01
+    period_s: float = defaults.PERIOD_S
     duration_s: float | None = 10.0
     read: str = "broadcast"
     read_speed_torque: bool = False
@@ -52,7 +53,7 @@ class LoopSettings:
     ack: bool = False
     ack_timeout_s: float = 2e-3
     torque_pause_s: float = 1e-4
-    velocity_filter_s: float = 0.0
+    velocity_filter_s: float = defaults.VELOCITY_FILTER_S
     safety: SafetySettings = field(default_factory=SafetySettings)
 
     def __post_init__(self) -> None:

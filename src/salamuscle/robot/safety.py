@@ -11,6 +11,7 @@ from numpy.typing import ArrayLike
 
 from salamuscle import validation
 from salamuscle.errors import InputError
+from salamuscle.robot import defaults
 
 
 @dataclass(frozen=True)
@@ -21,8 +22,8 @@ class SafetySettings:
     in a row gets zero torque until it answers again; ``max_silent``: with more silent
     modules than that, every torque goes to zero and the run stops."""
 
-    torque_limit: float | tuple[float, ...] = 1.5
-    angle_guard: float = 1.3
+    torque_limit: float | tuple[float, ...] = defaults.TORQUE_LIMIT_NM
+    angle_guard: float = defaults.ANGLE_GUARD_RAD
     silent_cycles: int = 3
     max_silent: int = 2
 

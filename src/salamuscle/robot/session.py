@@ -17,6 +17,7 @@ from salamuscle import validation
 from salamuscle.emg import ReconstructedEMG, default_phase_lag_profile
 from salamuscle.errors import InputError
 from salamuscle.morphology import Robot
+from salamuscle.robot import defaults
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings, RunSummary
 from salamuscle.robot.cyclelog import SIDES, CycleLog
@@ -28,24 +29,13 @@ from salamuscle.simulate import JointLimits, SimulationInputs, Trajectory
 from salamuscle.water import Water
 
 CLOCKS = ("simulated", "real")
-# kg*m^2: the emulated modules' motors, rotor inertia seen through the gearbox. The thesis
-# gives none; a small coreless motor (about 5e-8 kg*m^2) behind a 1:300 gearbox gives a few
-# 1e-3. Without it the plant's joints are so light that no period the thesis used is stable
-# (docs/robot.md, "The emulated robot").
-DEFAULT_MOTOR_ARMATURE = 5e-3
 RECORD_INTERVAL = 0.01  # s, the trajectory's grid, as `simulate`'s default
-
-
-# The thesis' robot test (5.4): a constant lag of about 54 degrees from joint to joint, at
-# 0.5 Hz, on the robot-test muscles (`parameter_file.NAMED_SETS["robot-test"]`).
-ROBOT_TEST_LAG_DEG = 54.0
-ROBOT_TEST_FREQUENCY = 0.5
 
 
 def robot_test_stimulation(
     robot: Robot,
-    frequency: float = ROBOT_TEST_FREQUENCY,
-    lag_per_joint_deg: float = ROBOT_TEST_LAG_DEG,
+    frequency: float = defaults.FREQUENCY,
+    lag_per_joint_deg: float = defaults.LAG_PER_JOINT_DEG,
 ) -> ReconstructedEMG:
     """The reconstructed EMG with a constant lag of ``lag_per_joint_deg`` degrees from
     each joint to the next (the thesis' robot test), at ``frequency`` Hz."""
@@ -103,7 +93,7 @@ def emulate(
     faults: Faults | None = None,
     clock: str = "simulated",
     water: Water | None = None,
-    motor_armature: float = DEFAULT_MOTOR_ARMATURE,
+    motor_armature: float = defaults.MOTOR_ARMATURE,
     plant_dt: float = 1e-3,
     should_stop: Callable[[], bool] = lambda: False,
     on_start: Callable[[EmulatedRobot], None] = lambda emulator: None,
