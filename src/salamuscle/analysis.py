@@ -415,11 +415,6 @@ class SwimAnalysis:
     shortest_muscle_length_m: np.ndarray
     timing: Timing | None = field(default=None, repr=False)
 
-    @property
-    def collapsed_muscles(self) -> np.ndarray:
-        """(n, 2) True where a muscle's length reached zero or below (it went slack)."""
-        return self.shortest_muscle_length_m <= 0.0
-
     def limit_warnings(self) -> list[str]:
         """`limit_warnings` of this swim."""
         return limit_warnings(self.stop_time_s, self.shortest_muscle_length_m)
