@@ -17,10 +17,11 @@ import time
 import numpy as np
 from scipy.stats import spearmanr
 
-from salamuscle import morphology
 from salamuscle.analysis import kinematic_error
-from salamuscle.simulate import DEFAULT_INTEGRATOR, INTEGRATORS, MuscleParameters, simulate
-from salamuscle.target import thesis_target
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import thesis_target
+from salamuscle.simulate import DEFAULT_INTEGRATOR, INTEGRATORS, simulate
 
 STEPS_MS = (0.25, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 7.5, 10.0)
 REFERENCE_MS = 0.1

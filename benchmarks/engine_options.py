@@ -4,8 +4,8 @@
    robot with its tail, 10 s at the default step, with today's water (drag and added
    mass) and with Lighthill's reactive tail-tip force on (``Water(reactive=1)``), with
    the thesis' moment arm r/2 against the consistent r/2 sec^2(theta/2), with series
-   tendons (ratio 0.1 on every joint, `salamuscle.tendon`; issue 15 allows 2x) and with
-   two fibre types (fast share 0.3, `salamuscle.fibres`). The runs alternate,
+   tendons (ratio 0.1 on every joint, `salamuscle.model.tendon`; issue 15 allows 2x) and with
+   two fibre types (fast share 0.3, `salamuscle.model.fibres`). The runs alternate,
    ``--repeats`` times, and the fastest of each counts: this machine's speed varies
    within minutes, and alternating exposes all to the same phases.
 2. The shipped fit swum for 10 s with each moment arm: the muscles' net and positive work,
@@ -24,12 +24,13 @@ from dataclasses import replace
 
 import numpy as np
 
-from salamuscle import morphology
 from salamuscle.analysis import analyse
-from salamuscle.parameter_file import default_set
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.target import thesis_target
-from salamuscle.water import Water
+from salamuscle.io.parameter_file import default_set
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import thesis_target
+from salamuscle.model.water import Water
+from salamuscle.simulate import simulate
 
 DURATION = 10.0
 TRANSIENT = 5.0

@@ -34,18 +34,18 @@ import time
 
 import numpy as np
 
-from salamuscle import morphology
-from salamuscle.emg import ReconstructedEMG
+from salamuscle.model import morphology
+from salamuscle.model.emg import ReconstructedEMG
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import VACUUM
 from salamuscle.simulate import (
     DEFAULT_DT,
     DEFAULT_INTEGRATOR,
     INTEGRATORS,
-    MuscleParameters,
     pack_joints,
     pack_links,
     simulate,
 )
-from salamuscle.water import VACUUM
 
 # MuJoCo's candidate steps, largest first: the tail springs on plates of a few grams are
 # explicit in MuJoCo, so it needs a small one.

@@ -3,7 +3,7 @@
 Each swimmer is a published midline recording of a freely swimming animal: its own measured
 body wave is prescribed to a chain of rigid links with the animal's length, width profile
 and segmentation, and the simulated forward speed and lateral head / tail amplitudes are
-compared with the ones measured in the same recording. Water: `salamuscle.water.Water`
+compared with the ones measured in the same recording. Water: `salamuscle.model.water.Water`
 with the reactive (Lighthill) tail-tip force off (``reactive=0``) and on (``reactive=1``),
 for the default coefficients and for the variants in `VARIANTS` (body depth and drag
 coefficients nobody measured for these animals). docs/water-validation.md explains the
@@ -41,10 +41,11 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle.morphology import Module, Robot, Tail
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.water import WATER_DENSITY, Water
-from salamuscle.wave import JointWave
+from salamuscle.model.morphology import Module, Robot, Tail
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import WATER_DENSITY, Water
+from salamuscle.model.wave import JointWave
+from salamuscle.simulate import simulate
 
 CYCLES = 14  # simulated tail beats; the last MEASURE_CYCLES are measured
 MEASURE_CYCLES = 6

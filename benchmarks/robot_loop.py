@@ -14,12 +14,12 @@ import time
 
 import numpy as np
 
-from salamuscle import joint, morphology, muscle
+from salamuscle.model import joint, morphology, muscle
+from salamuscle.model.parameters import MuscleParameters
 from salamuscle.robot.controller import LoopSettings
 from salamuscle.robot.cyclelog import timing
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.session import emulate, robot_test_stimulation
-from salamuscle.simulate import MuscleParameters
 
 
 def drive_cycle_us(cycles: int) -> float:
@@ -38,8 +38,8 @@ def drive_cycle_us(cycles: int) -> float:
 
 
 def numpy_cycle_us(cycles: int) -> float:
-    """The same cycle through the public, checked numpy functions of `salamuscle.muscle`
-    and `salamuscle.joint`: what the compiled loop replaces."""
+    """The same cycle through the public, checked numpy functions of `salamuscle.model.muscle`
+    and `salamuscle.model.joint`: what the compiled loop replaces."""
     robot = morphology.preset("salamander")
     stimulation = robot_test_stimulation(robot)
     p = MuscleParameters.uniform(8)

@@ -1,4 +1,4 @@
-"""What series-elastic tendons (`salamuscle.tendon`) change: the shipped fit swum for 10 s
+"""What series-elastic tendons (`salamuscle.model.tendon`) change: the shipped fit swum for 10 s
 with each tendon ratio, the largest joint-angle difference from the rigid muscle and the
 amplitude ratio at the last body joint (the rigid limit), the kinematic error, the
 muscles' metabolic energy and the elastic energy the tendons store and give back, per
@@ -9,11 +9,12 @@ cycle over the last 5 s. What tendons cost the engine is in benchmarks/engine_op
 
 import numpy as np
 
-from salamuscle import morphology
 from salamuscle.analysis import analyse
-from salamuscle.parameter_file import default_set
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.target import thesis_target
+from salamuscle.io.parameter_file import default_set
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import thesis_target
+from salamuscle.simulate import simulate
 
 DURATION = 10.0
 TRANSIENT = 5.0

@@ -57,14 +57,14 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import morphology
 from salamuscle.fitting import Objective, ParameterSpace, make_optimizer, thesis_space
-from salamuscle.morphology import Robot
-from salamuscle.parameter_file import load_parameters
+from salamuscle.io.parameter_file import load_parameters
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Robot
+from salamuscle.model.target import thesis_target
+from salamuscle.model.water import Water
 from salamuscle.report.curves import save_figure, subplots
 from salamuscle.swim import prepare_swim, simulate_swim
-from salamuscle.target import thesis_target
-from salamuscle.water import Water
 
 FREQUENCY = 1.0  # Hz, the shipped fit's
 DEFAULT_FIGURE = Path(__file__).resolve().parents[1] / "docs" / "images" / "water_sensitivity.png"

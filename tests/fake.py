@@ -2,10 +2,11 @@
 
 import numpy as np
 
-from salamuscle.emg import ReconstructedEMG
-from salamuscle.joint import rescaled_w
-from salamuscle.simulate import JointLimits, MuscleParameters, SimulationInputs, Trajectory
-from salamuscle.water import Water
+from salamuscle.model.emg import ReconstructedEMG
+from salamuscle.model.joint import rescaled_w
+from salamuscle.model.parameters import JointLimits, MuscleParameters
+from salamuscle.model.water import Water
+from salamuscle.simulate import SimulationInputs, Trajectory
 
 
 def trajectory(robot, time, joint_angles, points, frequency=1.0, ok=None):

@@ -6,11 +6,12 @@ import fake
 import numpy as np
 import pytest
 
-from salamuscle import analysis, morphology
-from salamuscle.errors import InputError
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
+from salamuscle.model.target import Target, thesis_target
+from salamuscle.model.wave import JointWave
 from salamuscle.simulate import simulate
-from salamuscle.target import Target, thesis_target
-from salamuscle.wave import JointWave
 
 
 def test_sine_fit_recovers_amplitude_frequency_phase_and_offset():

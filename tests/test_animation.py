@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from salamuscle import morphology
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
 from salamuscle.report import animation
 from salamuscle.simulate import simulate
 

@@ -100,8 +100,8 @@ import numpy as np
 from salamuscle.report import (  # noqa: F401
     animation, curves, figures, fit_page, swim_page, tracking_figures, tracking_page
 )
-from salamuscle.emg import ReconstructedEMG
-from salamuscle.morphology import preset
+from salamuscle.model.emg import ReconstructedEMG
+from salamuscle.model.morphology import preset
 emg = ReconstructedEMG.for_robot(preset("salamander")).sample(1.0, 0.01)
 curves.emg_figure(emg, __import__("pathlib").Path(r"{tmp_path}") / "emg.png")
 assert matplotlib.get_backend() == "pdf", matplotlib.get_backend()

@@ -9,7 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.tracking.calibration import (
     Calibration,
     DistortionTable,

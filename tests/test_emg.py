@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from salamuscle import InputError, emg, morphology, reference
+from salamuscle import InputError, reference
+from salamuscle.model import emg, morphology
 
 ROBOT = morphology.preset("salamander")
 

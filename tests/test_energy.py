@@ -5,7 +5,8 @@ import pytest
 from conftest import ANGLE, ANGULAR_VELOCITY, F_MAX, L_OPT, MOMENT_ARM, UNIT, W
 from hypothesis import given, settings
 
-from salamuscle import InputError, energy, joint, muscle
+from salamuscle import InputError
+from salamuscle.model import energy, joint, muscle
 
 
 def _rate(model, u, a, l, v, f_max=30.0, l_opt=0.095, w=0.56, clamp=True):

@@ -5,14 +5,11 @@ import numpy as np
 import pytest
 from mujoco_chain import chain_xml
 
-from salamuscle import engine, morphology
-from salamuscle.simulate import (
-    JointLimits,
-    MuscleParameters,
-    pack_links,
-    simulate,
-)
-from salamuscle.water import VACUUM
+from salamuscle import engine
+from salamuscle.model import morphology
+from salamuscle.model.parameters import JointLimits, MuscleParameters
+from salamuscle.model.water import VACUUM
+from salamuscle.simulate import pack_links, simulate
 
 
 @pytest.mark.parametrize("preset", ["salamander", "realistic-30"])

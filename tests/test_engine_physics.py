@@ -8,17 +8,11 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from salamuscle import morphology
 from salamuscle.engine import energy_momentum
-from salamuscle.simulate import (
-    DEFAULT_DT,
-    JointLimits,
-    JointWave,
-    MuscleParameters,
-    pack_links,
-    simulate,
-)
-from salamuscle.water import VACUUM, LinkWater, Water
+from salamuscle.model import morphology
+from salamuscle.model.parameters import JointLimits, MuscleParameters
+from salamuscle.model.water import VACUUM, LinkWater, Water
+from salamuscle.simulate import DEFAULT_DT, JointWave, pack_links, simulate
 
 ROBOT = morphology.preset("salamander", tail=False)
 FREE = MuscleParameters.uniform(ROBOT.n_joints, f_max=0.0)

@@ -1,4 +1,4 @@
-"""Slow and fast fibres (`salamuscle.fibres`, thesis 6.3.1): two contractile populations
+"""Slow and fast fibres (`salamuscle.model.fibres`, thesis 6.3.1): two contractile populations
 per muscle, recruited slow first, against closed forms of Zajac's activation and Geyer's
 force-velocity curve written here."""
 
@@ -8,12 +8,14 @@ import math
 import numpy as np
 import pytest
 
-from salamuscle import InputError, morphology
-from salamuscle.emg import Stimulation
-from salamuscle.fibres import FAST_SPEED_RATIO, fibre_state_kernel, recruitment
-from salamuscle.muscle import B_ACTIVATION, T_ACTIVATION, V_MAX_PER_L_OPT
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.water import VACUUM
+from salamuscle import InputError
+from salamuscle.model import morphology
+from salamuscle.model.emg import Stimulation
+from salamuscle.model.fibres import FAST_SPEED_RATIO, fibre_state_kernel, recruitment
+from salamuscle.model.muscle import B_ACTIVATION, T_ACTIVATION, V_MAX_PER_L_OPT
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import VACUUM
+from salamuscle.simulate import simulate
 
 
 def geyer_fv(v: float, v_max: float) -> float:
@@ -138,9 +140,9 @@ def test_an_extended_set_scores_the_same_fitted_exported_and_swum(tmp_path):
     read back from the file it is exported to."""
     from salamuscle.fitting.objective import Objective
     from salamuscle.fitting.spaces import thesis_space
-    from salamuscle.parameter_file import read_parameters, write_parameters
+    from salamuscle.io.parameter_file import read_parameters, write_parameters
+    from salamuscle.model.target import thesis_target
     from salamuscle.swim import prepare_swim, simulate_swim
-    from salamuscle.target import thesis_target
 
     robot = morphology.preset("salamander")
     space = thesis_space("profile+tissue+tendon+fibres", robot)

@@ -15,16 +15,17 @@ import numpy as np
 import pytest
 from clirun import cli as run
 
-from salamuscle import analysis, morphology
-from salamuscle.errors import InputError
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.campaign import load_campaign, run_campaign
 from salamuscle.fitting.objective import Objective
 from salamuscle.fitting.run import FitConfig, export_parameters, run_fit
 from salamuscle.fitting.spaces import load_space, space_from_toml, thesis_space
 from salamuscle.fitting.store import RunStore
-from salamuscle.parameter_file import read_parameters
+from salamuscle.io.parameter_file import read_parameters
+from salamuscle.model import morphology
+from salamuscle.model.target import thesis_target
 from salamuscle.simulate import DEFAULT_DT
-from salamuscle.target import thesis_target
 
 ROBOT = morphology.preset("salamander")
 # A small, quick run: enough to exercise every path.

@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from salamuscle import InputError, joint
+from salamuscle import InputError
+from salamuscle.model import joint
 
 D, R = 0.095, 0.095
 
@@ -98,7 +99,7 @@ def test_consistent_moment_arm_is_the_length_rate():
 def test_muscle_power_against_joint_power(form):
     """Where muscles alone drive a joint, sum F v = tau theta' with the consistent arm; with
     the thesis' r/2 the muscles' power is sec^2(theta/2) times the joint's."""
-    from salamuscle import morphology
+    from salamuscle.model import morphology
     from salamuscle.simulate import simulate
 
     robot = morphology.preset("salamander")

@@ -8,12 +8,14 @@ import fake
 import numpy as np
 import pytest
 
-from salamuscle import analysis, joint, morphology, muscle
+from salamuscle import analysis
 from salamuscle.fitting.objective import Objective
 from salamuscle.fitting.spaces import thesis_space
-from salamuscle.simulate import JointLimits, MuscleParameters, simulate
-from salamuscle.target import thesis_target
-from salamuscle.wave import JointWave
+from salamuscle.model import joint, morphology, muscle
+from salamuscle.model.parameters import JointLimits, MuscleParameters
+from salamuscle.model.target import thesis_target
+from salamuscle.model.wave import JointWave
+from salamuscle.simulate import simulate
 
 ROBOT = morphology.preset("salamander")
 D = 0.095  # m, the muscles' rest length on the salamander's joints

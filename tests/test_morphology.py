@@ -2,7 +2,8 @@
 
 import pytest
 
-from salamuscle import InputError, morphology
+from salamuscle import InputError
+from salamuscle.model import morphology
 
 
 def test_salamander_with_tail():

@@ -7,7 +7,8 @@ import pytest
 from conftest import ANGLE, ANGULAR_VELOCITY, F_MAX, L_OPT, MOMENT_ARM, UNIT, W
 from hypothesis import given, settings
 
-from salamuscle import InputError, joint, muscle
+from salamuscle import InputError
+from salamuscle.model import joint, muscle
 
 L_OPT_0 = 0.095
 V_MAX = 2 * L_OPT_0

@@ -17,7 +17,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.optimizers import (
     CMAES,
     Optimizer,

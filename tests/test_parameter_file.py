@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from salamuscle.errors import InputError
-from salamuscle.parameter_file import read_parameters, write_parameters
-from salamuscle.simulate import MuscleParameters
+from salamuscle.base.errors import InputError
+from salamuscle.io.parameter_file import read_parameters, write_parameters
+from salamuscle.model.parameters import MuscleParameters
 
 
 def test_round_trip_is_exact(tmp_path):

@@ -3,12 +3,14 @@
 import numpy as np
 import pytest
 
-from salamuscle import engine, morphology
-from salamuscle.errors import InputError
+from salamuscle import engine
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import VACUUM
+from salamuscle.model.wave import JointWave
 from salamuscle.plant import Plant
-from salamuscle.simulate import MuscleParameters, pack_links, simulate
-from salamuscle.water import VACUUM
-from salamuscle.wave import JointWave
+from salamuscle.simulate import pack_links, simulate
 
 ROBOT = morphology.preset("salamander")
 

@@ -15,7 +15,7 @@ import can
 import pytest
 from clirun import cli
 
-from salamuscle import morphology
+from salamuscle.model import morphology
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.emulator import EmulatedRobot, Timing
 

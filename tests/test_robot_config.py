@@ -8,7 +8,7 @@ from importlib import resources
 
 import pytest
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.robot.config import RobotConfig, load_robot_config
 
 DEFAULT = {

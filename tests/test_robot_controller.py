@@ -10,18 +10,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from salamuscle import analysis, morphology
+from salamuscle import analysis
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
 from salamuscle.robot import defaults
+from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings
 from salamuscle.robot.cyclelog import CycleLog
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import Faults, Timing
-from salamuscle.robot.protocol import Codec
 from salamuscle.robot.safety import SafetySettings
 from salamuscle.robot.session import emulate, robot_test_stimulation
-from salamuscle.robot.studies import loop_time_ladder
-from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.simulate import simulate
+from salamuscle.studies.robot import loop_time_ladder
 
 ROBOT = morphology.preset("salamander")
 CONFIG = RobotConfig.default()
@@ -135,7 +137,7 @@ def test_a_joint_beyond_its_guard_gets_no_torque_that_bends_it_further():
 
 
 def _far_wave():
-    from salamuscle.wave import JointWave
+    from salamuscle.model.wave import JointWave
 
     # Joint 1 held at +1.55 rad, joint 2 at -1.55: beyond the guard, further than measured.
     return JointWave([1.55, 1.55] + [0.0] * 6, [-math.pi / 2, math.pi / 2] + [0.0] * 6, 1e-6)

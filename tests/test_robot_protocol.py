@@ -11,9 +11,9 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
+from salamuscle.robot.codec import REASONS, Codec, Frame
 from salamuscle.robot.config import RobotConfig
-from salamuscle.robot.protocol import REASONS, Codec, Frame
 
 CONFIG = RobotConfig.default()
 CODEC = Codec(CONFIG)  # for tests that do not read its counters

@@ -4,8 +4,8 @@ import json
 
 import pytest
 
-from salamuscle.errors import InputError
-from salamuscle.robot.studies import Plan, write_studies
+from salamuscle.base.errors import InputError
+from salamuscle.studies.robot import Plan, write_studies
 
 
 @pytest.mark.slow

@@ -4,9 +4,11 @@ equations, robustness over the thesis' parameter box, memory, and bad input."""
 import numpy as np
 import pytest
 
-from salamuscle import InputError, joint, morphology, muscle
-from salamuscle.emg import ReconstructedEMG, RecordedEMG
-from salamuscle.simulate import DEFAULT_DT, MuscleParameters, simulate
+from salamuscle import InputError
+from salamuscle.model import joint, morphology, muscle
+from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.simulate import DEFAULT_DT, simulate
 
 ROBOT = morphology.preset("salamander")
 

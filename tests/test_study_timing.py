@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 from clirun import cli as run
 
-from salamuscle import morphology
-from salamuscle.emg import ReconstructedEMG, check_emg_wave_speed
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.run import FitConfig
+from salamuscle.model import morphology
+from salamuscle.model.emg import ReconstructedEMG, check_emg_wave_speed
+from salamuscle.studies.timing import ModelTiming, check_pattern, verdict
 from salamuscle.swim import simulate_swim
-from salamuscle.timing_study import ModelTiming, check_pattern, verdict
 
 ROBOT = morphology.preset("salamander")
 POSITIONS = ROBOT.joint_positions_bl  # 0.086 ... 0.688 BL, 8 joints

@@ -12,11 +12,11 @@ import pytest
 from clirun import cli as run
 
 import salamuscle
-from salamuscle import morphology
-from salamuscle.errors import InputError
-from salamuscle.parameter_file import read_parameters
+from salamuscle.base.errors import InputError
+from salamuscle.io.parameter_file import read_parameters
+from salamuscle.model import morphology
+from salamuscle.model.target import thesis_target
 from salamuscle.swim import prepare_swim
-from salamuscle.target import thesis_target
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # CI installs Chromium and sets this, so that the browser test cannot silently skip there.
@@ -181,7 +181,7 @@ def test_an_earlier_result_is_kept_without_overwrite(swim_dir):
 
 
 def test_prepare_swim_refuses_a_time_lag_beyond_one_period():
-    from salamuscle.simulate import MuscleParameters
+    from salamuscle.model.parameters import MuscleParameters
 
     robot = morphology.preset("salamander")
     params = MuscleParameters.uniform(8, time_lag=1.2)

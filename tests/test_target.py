@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 from clirun import cli as run
 
-from salamuscle import morphology
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.objective import Objective
 from salamuscle.fitting.spaces import thesis_space
 from salamuscle.fitting.store import RunStore
-from salamuscle.morphology import Robot
-from salamuscle.swim import prepare_swim, simulate_swim
-from salamuscle.target import (
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Robot
+from salamuscle.model.target import (
     Target,
     carry_along_body,
     joint_spans_bl,
@@ -23,6 +22,7 @@ from salamuscle.target import (
     thesis_target,
     write_target_csv,
 )
+from salamuscle.swim import prepare_swim, simulate_swim
 
 
 def test_thesis_target_follows_summed_lags():

@@ -1,4 +1,4 @@
-"""Muscle-tendon units (`salamuscle.tendon`): Geyer's series-elastic tendon in series with
+"""Muscle-tendon units (`salamuscle.model.tendon`): Geyer's series-elastic tendon in series with
 the Hill fibre, against closed forms written here from the papers, the rigid limit, and
 the balance the engine must keep at every recorded instant."""
 
@@ -10,9 +10,11 @@ import pytest
 from scipy.integrate import quad
 from scipy.optimize import brentq
 
-from salamuscle import InputError, morphology, tendon
-from salamuscle.muscle import V_MAX_PER_L_OPT
-from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle import InputError
+from salamuscle.model import morphology, tendon
+from salamuscle.model.muscle import V_MAX_PER_L_OPT
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.simulate import simulate
 
 F_MAX, L_OPT, W = 50.0, 0.1, 0.56
 EPS_REF = 0.04  # Geyer, Seyfarth and Blickhan 2003: the tendon's strain at F_max
@@ -120,7 +122,7 @@ def test_a_quick_stretch_is_taken_by_the_tendon_first():
 
 
 def _shipped_with_ratios(ratios):
-    from salamuscle.parameter_file import default_set
+    from salamuscle.io.parameter_file import default_set
 
     robot = morphology.preset("salamander")
     fit = default_set(robot, 1.0).parameters(robot)
@@ -154,7 +156,7 @@ def test_the_engine_keeps_tendon_and_fibre_in_balance():
     """At every recorded instant of a swim with tendons, the recorded force is the
     tendon's at the unit's length less the fibre's (l = d -+ r tan(theta/2)), and the
     fibre, at its recorded activation, length and velocity, pulls the same."""
-    from salamuscle.muscle import muscle_force
+    from salamuscle.model.muscle import muscle_force
 
     robot, params = _shipped_with_ratios([0.3])
     traj = simulate(robot, params, duration=3.0, record_interval=0.01)
@@ -237,7 +239,7 @@ def test_the_robot_head_refuses_tendons_and_applies_the_tissue():
 def test_a_tendon_fit_refuses_the_extrapolated_integrator_before_it_starts():
     from salamuscle.fitting.objective import Objective
     from salamuscle.fitting.spaces import thesis_space
-    from salamuscle.target import thesis_target
+    from salamuscle.model.target import thesis_target
 
     robot = morphology.preset("salamander")
     with pytest.raises(InputError, match="opens tendons"):
@@ -249,8 +251,8 @@ def test_only_the_contractile_elements_cost_metabolic_energy():
     """With tendons the energy model is charged for the fibres' own lengths, speeds and
     active force (Umberger 2010, recomputed here from the recorded fibre), not for the
     unit's: the tendon's stretch and recoil cost nothing."""
-    from salamuscle.energy import metabolic_rate
-    from salamuscle.muscle import contractile_force
+    from salamuscle.model.energy import metabolic_rate
+    from salamuscle.model.muscle import contractile_force
 
     robot, params = _shipped_with_ratios([0.5])
     traj = simulate(robot, params, duration=3.0, record_interval=0.01)

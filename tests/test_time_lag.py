@@ -5,14 +5,16 @@ see the same stimulation."""
 import numpy as np
 import pytest
 
-from salamuscle import analysis, morphology
-from salamuscle.emg import LEFT, RIGHT, ReconstructedEMG, RecordedEMG, Stimulation
-from salamuscle.errors import InputError
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.objective import Objective
 from salamuscle.fitting.spaces import thesis_space
-from salamuscle.simulate import MuscleParameters, simulate
+from salamuscle.model import morphology
+from salamuscle.model.emg import LEFT, RIGHT, ReconstructedEMG, RecordedEMG, Stimulation
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import thesis_target
+from salamuscle.simulate import simulate
 from salamuscle.swim import prepare_swim, simulate_swim
-from salamuscle.target import thesis_target
 
 ROBOT = morphology.preset("salamander")
 PATTERN = ReconstructedEMG.for_robot(ROBOT)

@@ -9,8 +9,9 @@ import numpy as np
 import pytest
 
 import salamuscle
-from salamuscle import analysis, morphology, reference
-from salamuscle.emg import LEFT, RIGHT
+from salamuscle import analysis, reference
+from salamuscle.model import morphology
+from salamuscle.model.emg import LEFT, RIGHT
 from salamuscle.swim import prepare_swim, run_swim
 
 F = 1.0  # Hz

@@ -7,10 +7,12 @@ import math
 import numpy as np
 import pytest
 
-from salamuscle import InputError, morphology
-from salamuscle.morphology import Module, Robot
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.water import VACUUM
+from salamuscle import InputError
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Module, Robot
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import VACUUM
+from salamuscle.simulate import simulate
 
 # Two equal boxes (0.1 x 0.04 m, 0.2 kg), joined: each one's inertia about its centre (kg m^2).
 LINK = Module("body", 0.1, 0.04, 0.05, 0.2)
@@ -106,9 +108,9 @@ def test_a_tissue_set_scores_the_same_fitted_exported_and_swum(tmp_path):
     file it is exported to, and leaving the tissue out changes it."""
     from salamuscle.fitting.objective import Objective
     from salamuscle.fitting.spaces import thesis_space
-    from salamuscle.parameter_file import read_parameters, write_parameters
+    from salamuscle.io.parameter_file import read_parameters, write_parameters
+    from salamuscle.model.target import thesis_target
     from salamuscle.swim import prepare_swim, simulate_swim
-    from salamuscle.target import thesis_target
 
     robot = morphology.preset("salamander")
     space = thesis_space("full+tissue", robot)

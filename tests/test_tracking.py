@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 from clirun import cli
 
-from salamuscle.errors import InputError
-from salamuscle.target import target_from_csv
+from salamuscle.base.errors import InputError
+from salamuscle.model.target import target_from_csv
 from salamuscle.tracking import segmentation, signals, synthetic, trials
 from salamuscle.tracking.pipeline import run_kinematics
 

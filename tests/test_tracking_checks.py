@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.tracking import formats, signals, synthetic, trials
 from salamuscle.tracking.calibration import Calibration, DistortionTable, read_calibration
 from salamuscle.tracking.pipeline import run_kinematics

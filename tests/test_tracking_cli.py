@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from salamuscle.cli import app
-from salamuscle.target import target_from_csv
+from salamuscle.model.target import target_from_csv
 from salamuscle.tracking import synthetic
 
 TRUTH = synthetic.SyntheticSwim()

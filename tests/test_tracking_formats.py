@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.tracking.formats import (
     ROLES,
     apply_point_map,

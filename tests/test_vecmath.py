@@ -3,7 +3,7 @@
 import numpy as np
 from numba import njit
 
-from salamuscle.vecmath import exp_nonpositive, sin_cos, sin_cos_any
+from salamuscle.base.vecmath import exp_nonpositive, sin_cos, sin_cos_any
 
 
 @njit(cache=True)

@@ -4,8 +4,9 @@ import math
 
 import pytest
 
-from salamuscle import InputError, morphology
-from salamuscle.water import VACUUM, Water, link_hydrodynamics
+from salamuscle import InputError
+from salamuscle.model import morphology
+from salamuscle.model.water import VACUUM, Water, link_hydrodynamics
 
 
 def test_body_module_coefficients():
@@ -70,8 +71,8 @@ def test_reactive_thrust_speeds_up_a_wave_faster_than_the_body():
     when the body wave outruns the body, as the thesis' target wave does (U/V ~ 0.5)."""
     import numpy as np
 
+    from salamuscle.model.target import thesis_target
     from salamuscle.simulate import simulate
-    from salamuscle.target import thesis_target
 
     robot = morphology.preset("salamander")
     wave = thesis_target().joint_wave(1.0)

@@ -13,10 +13,11 @@ import numpy as np
 import pytest
 from mujoco_chain import chain_xml
 
-from salamuscle import joint, morphology
 from salamuscle.engine import dynamics, generalized_accelerations
-from salamuscle.simulate import MuscleParameters, pack_links
-from salamuscle.water import VACUUM, Water
+from salamuscle.model import joint, morphology
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.water import VACUUM, Water
+from salamuscle.simulate import pack_links
 
 ROBOT = morphology.salamander()  # head, 8 modules, 10 tail plates: 19 links, 18 joints
 WATER = Water(reactive=1.0)  # default drag and added mass, Lighthill's tail force in full

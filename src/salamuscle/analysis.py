@@ -18,13 +18,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import OptimizeWarning, curve_fit
 
-from salamuscle import protocol, validation
-from salamuscle.emg import LEFT
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
-from salamuscle.target import Target
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.emg import LEFT
+from salamuscle.model.morphology import Robot
+from salamuscle.model.target import Target
 
-DEFAULT_TRANSIENT = protocol.TRANSIENT  # s; the thesis measures its error from 5 s on
+# The thesis' protocol (4.3): a swim of 10 s whose error is measured from 5 s on. Swims and
+# fits score alike by default.
+DEFAULT_DURATION = 10.0  # s
+DEFAULT_TRANSIENT = 5.0  # s
 
 
 def analysis_window(time: np.ndarray, frequency: float, transient: float) -> np.ndarray:
@@ -230,7 +233,7 @@ class Timing:
     from the muscle is at its maximum, the thesis' "maximal angle" at which "the
     corresponding muscle is fully extended" (fig 4.18): -theta's maximum for the left
     muscle, theta's for the right (theta > 0 bends the body concave to the left; with the
-    rigid muscle geometry of `salamuscle.joint` it is the longest instant, from which it
+    rigid muscle geometry of `salamuscle.model.joint` it is the longest instant, from which it
     parts where the muscle's length is not the joint angle's alone); ``onset`` and
     ``offset``, when the stimulation rises above and falls below the burst threshold.
 

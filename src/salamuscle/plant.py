@@ -20,17 +20,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from salamuscle import validation
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
 from salamuscle.engine.batch import TORQUE_APPLIED, TORQUE_CMD, TORQUE_NEXT, TORQUE_SWITCH
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
-from salamuscle.simulate import (
-    DEFAULT_DT,
-    DEFAULT_INTEGRATOR,
-    JointLimits,
-    simulate_inputs_for_torque,
-)
-from salamuscle.water import Water
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import JointLimits
+from salamuscle.model.water import Water
+from salamuscle.simulate import DEFAULT_DT, DEFAULT_INTEGRATOR, simulate_inputs_for_torque
 
 
 @dataclass(frozen=True)

@@ -12,23 +12,23 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import ArrayLike
 
-from salamuscle import engine, validation
-from salamuscle.emg import ReconstructedEMG, RecordedEMG, Stimulation
-from salamuscle.energy import MODELS, SLOW_FIBRE_FRACTION
+from salamuscle import engine
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
 from salamuscle.engine import batch, dynamics, forces
-from salamuscle.errors import InputError
-from salamuscle.joint import check_moment_arm, muscle_lengths, rescaled_w
-from salamuscle.morphology import Robot
-from salamuscle.muscle import V_MAX_PER_L_OPT
-from salamuscle.tendon import TENDON_RATIO_MAX, TENDON_RATIO_MIN, tendon_energy
-from salamuscle.water import Water, link_hydrodynamics, links
-from salamuscle.wave import JointWave
+from salamuscle.model.emg import ReconstructedEMG, RecordedEMG, Stimulation
+from salamuscle.model.energy import MODELS, SLOW_FIBRE_FRACTION
+from salamuscle.model.joint import check_moment_arm, muscle_lengths, rescaled_w
+from salamuscle.model.morphology import Robot
+from salamuscle.model.muscle import V_MAX_PER_L_OPT
+from salamuscle.model.parameters import JointLimits, MuscleParameters, selected_sets
+from salamuscle.model.tendon import tendon_energy
+from salamuscle.model.water import Water, link_hydrodynamics, links
+from salamuscle.model.wave import JointWave
 
 DEFAULT_DT = 2e-3  # s; chosen from the convergence study in docs/engine.md
 DEFAULT_INTEGRATOR = "bdf2"
 DEFAULT_RECORD_INTERVAL = 0.01  # s
-TISSUE_STIFFNESS_MAX = 100.0  # N*m/rad
-TISSUE_DAMPING_MAX = 10.0  # N*m*s/rad
 INTEGRATORS = {
     "extrapolated": engine.INTEGRATOR_EXTRAPOLATED,
     "euler": engine.INTEGRATOR_EULER,
@@ -41,170 +41,6 @@ MODES = {
     "pd": engine.MODE_PD,
     "torque": engine.MODE_TORQUE,
 }
-
-
-@dataclass(frozen=True)
-class MuscleParameters:
-    """Open parameters of P sets: arrays (P, n_joints) of the muscles' F_max (N), l_opt (m)
-    and the joint width r (m), a per-set stimulation time lag (s, shape (P,)), and the
-    joints' parallel tissue (thesis fig. 6.2), a linear torsional spring
-    ``tissue_stiffness`` (N*m/rad) and damper ``tissue_damping`` (N*m*s/rad), zero unless
-    given. The tissue's ceilings (`TISSUE_STIFFNESS_MAX`, `TISSUE_DAMPING_MAX`) lie far
-    above any joint's muscles (at most about 20 N*m): a larger value is a unit slip.
-    ``tendon_ratio`` (P, n_joints), 0 unless given (the thesis' rigid muscle): each muscle
-    is a muscle-tendon unit whose tendon's slack length is this ratio times its fibre's
-    optimum (`salamuscle.tendon`): 0 or in [`tendon.TENDON_RATIO_MIN`,
-    `tendon.TENDON_RATIO_MAX`]. ``fast_fraction`` (P, n_joints) in [0, 1], None unless
-    given (the thesis' one fibre population): each muscle is slow and fast fibres, this
-    share of F_max fast (`salamuscle.fibres`), for every set of the batch."""
-
-    f_max: np.ndarray
-    l_opt: np.ndarray
-    r: np.ndarray
-    time_lag: np.ndarray
-    tissue_stiffness: np.ndarray | None = None
-    tissue_damping: np.ndarray | None = None
-    tendon_ratio: np.ndarray | None = None
-    fast_fraction: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        f_max = np.atleast_2d(validation.at_least("f_max", self.f_max, 0.0, " N"))
-        l_opt = np.atleast_2d(validation.positive("l_opt", self.l_opt, " m"))
-        r = np.atleast_2d(validation.at_least("r", self.r, 0.0, " m"))
-        if not f_max.shape == l_opt.shape == r.shape:
-            raise InputError(
-                f"f_max, l_opt and r must have one shape (sets, joints), got {f_max.shape}, "
-                f"{l_opt.shape} and {r.shape}."
-            )
-        lag = np.broadcast_to(
-            validation.at_least("time_lag", self.time_lag, 0.0, " s"), f_max.shape[:1]
-        ).copy()
-        values = {"f_max": f_max, "l_opt": l_opt, "r": r, "time_lag": lag}
-        for name, ceiling, unit in (
-            ("tissue_stiffness", TISSUE_STIFFNESS_MAX, " N*m/rad"),
-            ("tissue_damping", TISSUE_DAMPING_MAX, " N*m*s/rad"),
-            ("tendon_ratio", TENDON_RATIO_MAX, ""),
-        ):
-            given = getattr(self, name)
-            tissue = np.zeros(f_max.shape) if given is None else _tissue(name, given, f_max.shape)
-            validation.in_closed(name, tissue, 0.0, ceiling, unit)
-            values[name] = tissue
-        too_stiff = (values["tendon_ratio"] > 0) & (values["tendon_ratio"] < TENDON_RATIO_MIN)
-        if too_stiff.any():
-            raise InputError(
-                f"tendon_ratio must be 0 (a rigid tendon) or at least {TENDON_RATIO_MIN:g}, got "
-                f"{values['tendon_ratio'][too_stiff][0]:g}: a shorter tendon is stiffer than "
-                "the engine's step resolves."
-            )
-        if self.fast_fraction is not None:
-            fast = _tissue("fast_fraction", self.fast_fraction, f_max.shape)
-            values["fast_fraction"] = validation.in_closed("fast_fraction", fast, 0.0, 1.0)
-        for name, value in values.items():
-            object.__setattr__(self, name, value)
-
-    @classmethod
-    def uniform(
-        cls,
-        n_joints: int,
-        f_max: float = 30.0,
-        l_opt: float = 0.090,
-        r: float = 0.095,
-        time_lag: float = 0.0,
-        n_sets: int = 1,
-        tissue_stiffness: float = 0.0,
-        tissue_damping: float = 0.0,
-        tendon_ratio: float = 0.0,
-    ) -> MuscleParameters:
-        """The same values on every joint; defaults are the thesis' robot test (ch. 5)."""
-        shape = (n_sets, n_joints)
-        return cls(
-            np.full(shape, float(f_max)),
-            np.full(shape, float(l_opt)),
-            np.full(shape, float(r)),
-            np.full(n_sets, float(time_lag)),
-            np.full(shape, float(tissue_stiffness)),
-            np.full(shape, float(tissue_damping)),
-            np.full(shape, float(tendon_ratio)),
-        )
-
-    @property
-    def has_tissue(self) -> bool:
-        """Whether any joint of any set has a tissue spring or damper."""
-        return bool(self.tissue_stiffness.any() or self.tissue_damping.any())
-
-    @property
-    def n_sets(self) -> int:
-        return self.f_max.shape[0]
-
-    @property
-    def n_joints(self) -> int:
-        return self.f_max.shape[1]
-
-    def select(self, sets: int | slice | ArrayLike) -> MuscleParameters:
-        """The sets at ``sets`` (an index, a slice or indices), still a batch."""
-        index = _set_index(sets, self.n_sets)
-        return MuscleParameters(
-            self.f_max[index],
-            self.l_opt[index],
-            self.r[index],
-            self.time_lag[index],
-            self.tissue_stiffness[index],
-            self.tissue_damping[index],
-            self.tendon_ratio[index],
-            None if self.fast_fraction is None else self.fast_fraction[index],
-        )
-
-    @property
-    def has_tendons(self) -> bool:
-        """Whether any muscle of any set has a tendon."""
-        return bool(self.tendon_ratio.any())
-
-    @property
-    def has_fibre_types(self) -> bool:
-        """Whether the muscles are two fibre populations (`salamuscle.fibres`), not one."""
-        return self.fast_fraction is not None
-
-    @property
-    def fibre_optimum(self) -> np.ndarray:
-        """The fibres' optimum length (m), (P, n_joints): l_opt / (1 + tendon ratio)."""
-        return self.l_opt / (1.0 + self.tendon_ratio)
-
-    def engine_table(self) -> np.ndarray:
-        """(P, n_joints, `batch.MUSCLE_COLUMNS`): the engine's per-joint parameters."""
-        columns = [None] * batch.MUSCLE_COLUMNS
-        columns[batch.MUSCLE_F_MAX] = self.f_max
-        columns[batch.MUSCLE_L_OPT] = self.l_opt
-        columns[batch.MUSCLE_R] = self.r
-        columns[batch.MUSCLE_TISSUE_K] = self.tissue_stiffness
-        columns[batch.MUSCLE_TISSUE_C] = self.tissue_damping
-        columns[batch.MUSCLE_TENDON_RATIO] = self.tendon_ratio
-        fast = self.fast_fraction
-        columns[batch.MUSCLE_FAST_FRACTION] = np.zeros(self.f_max.shape) if fast is None else fast
-        return np.ascontiguousarray(np.stack(columns, axis=2))
-
-
-def _tissue(name: str, value: ArrayLike, shape: tuple[int, int]) -> np.ndarray:
-    """A tissue parameter broadcast to (sets, joints), refused in one sentence otherwise."""
-    array = np.atleast_2d(validation.finite(name, value))
-    try:
-        return np.broadcast_to(array, shape).copy()
-    except ValueError:
-        raise InputError(
-            f"{name} must have the shape (sets, joints) {shape} of f_max, got {array.shape}."
-        ) from None
-
-
-def _set_index(sets, n_sets: int) -> np.ndarray:
-    """Indices (1-D) of the sets a user selects, each checked against ``n_sets``."""
-    index = np.arange(n_sets)[sets] if isinstance(sets, slice) else np.atleast_1d(sets)
-    if index.dtype.kind not in "iu" or index.ndim != 1 or index.size == 0:
-        raise InputError(f"select sets by an index, a slice or indices, got {sets!r}.")
-    bad = (index < -n_sets) | (index >= n_sets)
-    if bad.any():
-        raise InputError(
-            f"set {int(index[bad][0])} is outside the {n_sets} sets (0..{n_sets - 1})."
-        )
-    return np.mod(index, n_sets)
 
 
 @dataclass(frozen=True)
@@ -347,7 +183,7 @@ class Trajectory:
     @property
     def tendon_energy(self) -> np.ndarray:
         """The elastic energy (J) each tendon holds, (P, T, n_actuated, 2): F_max l_s
-        eps^3 / (3 EPS_REF^2) (`salamuscle.tendon.tendon_energy`); zero for a rigid one."""
+        eps^3 / (3 EPS_REF^2) (`salamuscle.model.tendon.tendon_energy`); zero for a rigid one."""
         if self.muscle_length.shape[1] != self.time.size:
             return np.zeros_like(self.muscle_length)
         slack = (self.params.l_opt - self.params.fibre_optimum)[:, None, :, None]
@@ -356,7 +192,7 @@ class Trajectory:
 
     def select(self, sets: int | slice | ArrayLike) -> Trajectory:
         """The sets at ``sets`` (an index, a slice or indices) as a trajectory of their own."""
-        index = _set_index(sets, self.n_sets)
+        index = selected_sets(sets, self.n_sets)
         arrays = {name: getattr(self, name)[index] for name in self.SET_ARRAYS}
         inputs = replace(self.inputs, params=self.params.select(index))
         return Trajectory(time=self.time, inputs=inputs, **arrays)
@@ -368,7 +204,7 @@ class Trajectory:
         were recorded (the columns of a swim's ``timeseries.csv``, docs/formats.md)."""
         import pandas as pd
 
-        p = int(_set_index(set_index, self.n_sets)[0])
+        p = int(selected_sets(set_index, self.n_sets)[0])
         columns = {
             "time_s": self.time,
             "head_x_m": self.head_pose[p, :, 0],
@@ -390,6 +226,20 @@ class Trajectory:
         for j in range(self.n_actuated):
             columns[f"torque_{j + 1}_nm"] = self.joint_torque[p, :, j]
         return pd.DataFrame(columns)
+
+
+def pack_muscles(params: MuscleParameters) -> np.ndarray:
+    """(P, n_joints, `batch.MUSCLE_COLUMNS`): the engine's per-joint muscle parameters."""
+    columns = [None] * batch.MUSCLE_COLUMNS
+    columns[batch.MUSCLE_F_MAX] = params.f_max
+    columns[batch.MUSCLE_L_OPT] = params.l_opt
+    columns[batch.MUSCLE_R] = params.r
+    columns[batch.MUSCLE_TISSUE_K] = params.tissue_stiffness
+    columns[batch.MUSCLE_TISSUE_C] = params.tissue_damping
+    columns[batch.MUSCLE_TENDON_RATIO] = params.tendon_ratio
+    fast = params.fast_fraction
+    columns[batch.MUSCLE_FAST_FRACTION] = np.zeros(params.f_max.shape) if fast is None else fast
+    return np.ascontiguousarray(np.stack(columns, axis=2))
 
 
 def pack_links(robot: Robot, water: Water) -> np.ndarray:
@@ -436,23 +286,6 @@ def pack_joints(
     table[:, forces.JOINT_LIMIT_STIFFNESS] = limits.stiffness
     table[:, forces.JOINT_LIMIT_DAMPING] = limits.damping
     return table
-
-
-@dataclass(frozen=True)
-class JointLimits:
-    """Mechanical stops of every joint: beyond +-``angle`` (rad) a spring of ``stiffness``
-    (N*m/rad) and a damper of ``damping`` (N*m*s/rad) push back. The defaults (90 degrees)
-    are a choice: the thesis gives no range; without stops a joint whose muscles have a
-    tiny r folds the body over itself."""
-
-    angle: float = math.pi / 2
-    stiffness: float = 50.0
-    damping: float = 0.5
-
-    def __post_init__(self) -> None:
-        validation.in_open("joint limit", self.angle, 0.0, math.pi, " rad")
-        validation.at_least("joint limit stiffness", self.stiffness, 0.0, " N*m/rad")
-        validation.at_least("joint limit damping", self.damping, 0.0, " N*m*s/rad")
 
 
 def _per_set(name: str, value, n_sets: int, width: int, unit: str) -> np.ndarray:
@@ -514,7 +347,7 @@ def simulate(
     moves so that the whole body has no momentum, as one set moving in still water.
     ``w`` defaults to the robot's rescaled w (thesis eq. 3.4). ``velocity``: ``"analytic"``
     or ``"finite-difference"`` (the thesis'); ``activation``: ``"exact"`` or ``"euler"``;
-    ``energy_model``: a name of `salamuscle.energy.MODELS` or None. ``joint_limits``: the
+    ``energy_model``: a name of `salamuscle.model.energy.MODELS` or None. ``joint_limits``: the
     mechanical stops (`JointLimits`, default +-90 degrees). ``motor_armature`` (kg*m^2,
     default 0 as in the thesis' Webots model): the rotor inertia of a motor seen through its
     gearbox, added to each actuated joint's inertia (the robot's modules have one).
@@ -524,7 +357,7 @@ def simulate(
     three solves per step) or ``"euler"`` (first order, one solve per step).
     ``moment_arm``: ``"thesis"`` (the muscles' forces act through r/2, thesis eq. 3.2) or
     ``"consistent"`` (r/2 sec^2(theta/2), so that muscle power equals joint power;
-    `salamuscle.joint.moment_arm`).
+    `salamuscle.model.joint.moment_arm`).
     """
     if mode not in MODES:
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
@@ -618,7 +451,7 @@ def simulate(
     call = EngineCall(
         links=link_table,
         joints=joint_table,
-        muscles=params.engine_table(),
+        muscles=pack_muscles(params),
         time_lag=params.time_lag,
         wave=wave_arr,
         onsets=onsets,
@@ -886,7 +719,7 @@ def simulate_inputs_for_torque(
     call = EngineCall(
         links=link_table,
         joints=joint_table,
-        muscles=params.engine_table(),
+        muscles=pack_muscles(params),
         time_lag=params.time_lag,
         wave=np.zeros((n_sets, na, 2)),
         onsets=onsets,

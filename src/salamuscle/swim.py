@@ -11,17 +11,20 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__, analysis, validation
-from salamuscle.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_time_lag
-from salamuscle.errors import InputError
-from salamuscle.joint import check_moment_arm, rescaled_w
-from salamuscle.morphology import Robot
-from salamuscle.output_folder import check_replaceable, write_staged
-from salamuscle.parameter_file import default_set, write_parameters
+from salamuscle import analysis
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.base.version import __version__
+from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.io.parameter_file import default_set, write_parameters
+from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_time_lag
+from salamuscle.model.joint import check_moment_arm, rescaled_w
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import Target, target_for_robot, thesis_target
+from salamuscle.model.water import Water, link_hydrodynamics
 from salamuscle.reference import published_emg_timing
-from salamuscle.simulate import DEFAULT_DT, MuscleParameters, Trajectory, simulate
-from salamuscle.target import Target, target_for_robot, thesis_target
-from salamuscle.water import Water, link_hydrodynamics
+from salamuscle.simulate import DEFAULT_DT, Trajectory, simulate
 
 RESULT_MARKER = "metrics.json"  # a folder holding it holds a swim result
 # A swim whose speed or amplitudes move by more than this (relative) when its step halves
@@ -37,13 +40,13 @@ class SwimSetup:
     where it came from (``params_source``: a named set, a file, ...), the stimulation
     (reconstructed EMG at ``frequency`` Hz, which the engine delays by the set's time lag),
     ``duration`` and ``dt`` (s), the water, the target, the analysis transient (s), the
-    muscles' moment arm (`salamuscle.joint.moment_arm`) and whether the swim is checked
+    muscles' moment arm (`salamuscle.model.joint.moment_arm`) and whether the swim is checked
     against the same swim at half the step (`check_step`)."""
 
     robot: Robot
     params: MuscleParameters
     stimulation: ReconstructedEMG
-    duration: float = 10.0
+    duration: float = analysis.DEFAULT_DURATION
     dt: float = DEFAULT_DT
     water: Water = field(default_factory=Water)
     target: Target = field(default_factory=thesis_target)
@@ -63,7 +66,7 @@ def prepare_swim(
     robot: Robot,
     params: MuscleParameters | None = None,
     frequency: float = 1.0,
-    duration: float = 10.0,
+    duration: float = analysis.DEFAULT_DURATION,
     dt: float = DEFAULT_DT,
     water: Water | None = None,
     target: Target | None = None,
@@ -76,7 +79,7 @@ def prepare_swim(
     step_check: bool = True,
 ) -> SwimSetup:
     """Check every input before anything runs or is written. Without ``params``, the
-    packaged set `salamuscle.parameter_file.default_set` picks: the ``fitted`` one for the
+    packaged set `salamuscle.io.parameter_file.default_set` picks: the ``fitted`` one for the
     salamander robot with its tail at 1 Hz, the thesis' robot-test muscles elsewhere. The
     force-length width w is the robot's rescaled one (thesis eq. 3.4) unless given. The
     reconstructed EMG's wave travels ``emg_wave_speed`` BL per cycle (built as the fitting

@@ -11,8 +11,9 @@ import typer
 from rich.console import Console
 from rich.markup import escape
 
-from salamuscle import __version__, morphology
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
+from salamuscle.base.version import __version__
+from salamuscle.model import morphology
 
 app = typer.Typer(
     help="Neuromechanics of salamander swimming with virtual Hill muscles.",
@@ -65,7 +66,7 @@ EmgWaveSpeedOption = Annotated[
 
 def water_options(options: list[str] | None) -> dict[str, float]:
     """``--water NAME=NUMBER`` options as a dict, each checked by `Water.with_options`."""
-    from salamuscle.water import Water
+    from salamuscle.model.water import Water
 
     changes = {}
     for option in options or []:

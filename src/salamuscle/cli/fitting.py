@@ -9,7 +9,8 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from salamuscle import protocol
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
 from salamuscle.cli.app import (
     EmgWaveSpeedOption,
     MomentArmOption,
@@ -22,12 +23,12 @@ from salamuscle.cli.app import (
     errors,
     water_options,
 )
-from salamuscle.errors import InputError
+from salamuscle.fitting import defaults
 
 StoreOption = Annotated[
     Path, typer.Option("--store", help="The run store (SQLite file), created if needed.")
 ]
-STORE = Path(protocol.STORE)
+STORE = Path(defaults.STORE)
 SchedulerOption = Annotated[
     str | None,
     typer.Option("--scheduler", help="Spread evaluations over this Dask scheduler (tcp://...)."),
@@ -117,20 +118,20 @@ def fit(
         ),
     ] = "full",
     frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
-    population: Annotated[int, typer.Option(help="Particles per iteration.")] = protocol.POPULATION,
-    iterations: Annotated[int, typer.Option(help="Iterations.")] = protocol.ITERATIONS,
+    population: Annotated[int, typer.Option(help="Particles per iteration.")] = defaults.POPULATION,
+    iterations: Annotated[int, typer.Option(help="Iterations.")] = defaults.ITERATIONS,
     optimizer: Annotated[str, typer.Option(help="pso or cmaes.")] = "pso",
     seed: Annotated[int, typer.Option(help="Random seed (same seed, same result).")] = 0,
     duration: Annotated[
         float, typer.Option(help="Simulated time per particle (s).")
-    ] = protocol.DURATION,
+    ] = analysis.DEFAULT_DURATION,
     transient: Annotated[
         float, typer.Option(help="Time before the error counts (s).")
-    ] = protocol.TRANSIENT,
-    dt: Annotated[float, typer.Option(help="Search step (s).")] = protocol.SEARCH_DT,
+    ] = analysis.DEFAULT_TRANSIENT,
+    dt: Annotated[float, typer.Option(help="Search step (s).")] = defaults.SEARCH_DT,
     integrator: Annotated[
         str, typer.Option(help="Search integrator: euler, bdf2 or extrapolated.")
-    ] = protocol.SEARCH_INTEGRATOR,
+    ] = defaults.SEARCH_INTEGRATOR,
     fitness: Annotated[
         str, typer.Option(help="inverse-error (the thesis') or distance-per-error-energy.")
     ] = "inverse-error",
@@ -143,7 +144,7 @@ def fit(
             help="Added to a particle's error per fraction of the run a joint spends on its "
             "stop, and once if a muscle's length reaches zero (0: the thesis' error)."
         ),
-    ] = protocol.LIMIT_PENALTY,
+    ] = defaults.LIMIT_PENALTY,
     w: Annotated[
         float | None,
         typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
@@ -363,8 +364,8 @@ def report(
 ) -> None:
     """Write each run's HTML report and an index page over them ("Appendix: All
     Optimization")."""
+    from salamuscle.fitting.report import write_run_reports
     from salamuscle.fitting.store import RunStore
-    from salamuscle.report.fit_page import write_run_reports
 
     _require_store(store)
     with RunStore(store) as runs:

@@ -9,7 +9,7 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from salamuscle import emg, joint, morphology, reference
+from salamuscle import reference
 from salamuscle.cli.app import (
     NoTailOption,
     OutOption,
@@ -18,6 +18,7 @@ from salamuscle.cli.app import (
     clean_errors,
     console,
 )
+from salamuscle.model import emg, joint, morphology
 
 
 @app.command()
@@ -167,7 +168,7 @@ def muscle_curves(
     out: OutOption = Path("out"),
 ) -> None:
     """Write the muscle properties and the w rescaling as PNG (thesis figs 3.20, 3.27, 3.28)."""
-    from salamuscle import validation
+    from salamuscle.base import validation
     from salamuscle.report.curves import muscle_curve_figures
 
     if w is not None:

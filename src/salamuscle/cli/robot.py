@@ -10,6 +10,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
+from salamuscle.base.errors import InputError
 from salamuscle.cli.app import (
     AnimationOption,
     NoTailOption,
@@ -20,7 +21,6 @@ from salamuscle.cli.app import (
     console,
     errors,
 )
-from salamuscle.errors import InputError
 from salamuscle.robot import defaults
 
 robot_app = typer.Typer(
@@ -77,11 +77,11 @@ def _config(config, interface, channel, bitrate, dbc):
 def _drive(robot, mode, params, frequency, lag_deg, activation, recorded=None):
     """The head's law: the muscles of ``params`` on the robot-test EMG (or a recorded one),
     or the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``."""
-    from salamuscle.emg import RecordedEMG
-    from salamuscle.parameter_file import load_parameters
+    from salamuscle.io.parameter_file import load_parameters
+    from salamuscle.model.emg import RecordedEMG
+    from salamuscle.model.target import thesis_target
     from salamuscle.robot.drive import Drive
     from salamuscle.robot.session import robot_test_stimulation
-    from salamuscle.target import thesis_target
 
     muscles, _ = load_parameters(params, robot)
     stimulation = (
@@ -169,7 +169,7 @@ def robot_run(
     log: LogOption = Path("robot-run.parquet"),
 ) -> None:
     """Run the muscles on the real robot over a CAN adapter (every input checked first)."""
-    from salamuscle import morphology
+    from salamuscle.model import morphology
     from salamuscle.robot.session import run_robot
 
     body = morphology.load_robot(robot, tail=not no_tail)
@@ -234,9 +234,9 @@ def robot_emulate(
 ) -> None:
     """Run the same controller against the robot emulated in water: its log, and a swim
     report of the emulated body."""
-    from salamuscle import morphology
     from salamuscle.cli.swim import swim_table
-    from salamuscle.output_folder import check_replaceable
+    from salamuscle.io.output_folder import check_replaceable
+    from salamuscle.model import morphology
     from salamuscle.robot.emulator import Faults, Timing
     from salamuscle.robot.session import emulate
     from salamuscle.swim import RESULT_MARKER, prepare_swim, write_swim
@@ -322,8 +322,8 @@ def _loop_section(run, loop, latency: str):
 
     def sections(folder: Path, analysis) -> list:
         from salamuscle.report.html import Figure, Section, Table
-        from salamuscle.report.robot_figures import cycle_log_figures
         from salamuscle.robot.cyclelog import timing
+        from salamuscle.robot.figures import cycle_log_figures
 
         t = timing(run.log)
         cycle_png, joints_png = cycle_log_figures(run.log, folder / "figures")
@@ -387,8 +387,8 @@ def robot_log(
     out: Annotated[Path, typer.Option("--out", help="Folder for the figures.")] = Path("robot-log"),
 ) -> None:
     """Plot a cycle log: the time of each phase, its spread, and the joints."""
-    from salamuscle.report.robot_figures import cycle_log_figures
     from salamuscle.robot.cyclelog import read_log, timing
+    from salamuscle.robot.figures import cycle_log_figures
 
     frame = read_log(file)
     t = timing(frame)
@@ -414,7 +414,7 @@ def robot_study(
 ) -> None:
     """The studies of thesis chapter 5 on the emulated robot, into one report: the
     loop-time ladder, stability against the control period, faults."""
-    from salamuscle.robot.studies import Plan, write_studies
+    from salamuscle.studies.robot import Plan, write_studies
 
     plan = Plan.quick() if quick else Plan()
     with console.status("studying the emulated robot") as status:

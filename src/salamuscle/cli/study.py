@@ -45,7 +45,7 @@ def study_timing(
     kinematic error and energy? Fits what is missing, swims each best set, writes
     report.html and study.json."""
     from salamuscle.fitting.campaign import load_campaign
-    from salamuscle.timing_study import run_timing_study
+    from salamuscle.studies.timing import run_timing_study
 
     plan = load_campaign(campaign) if campaign is not None else None
     executor = _executor(scheduler)

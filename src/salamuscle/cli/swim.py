@@ -9,7 +9,6 @@ import numpy as np
 import typer
 from rich.table import Table
 
-from salamuscle import morphology, water
 from salamuscle.cli.app import (
     AnimationOption,
     EmgWaveSpeedOption,
@@ -23,6 +22,7 @@ from salamuscle.cli.app import (
     console,
     water_options,
 )
+from salamuscle.model import morphology, water
 from salamuscle.simulate import DEFAULT_DT
 
 
@@ -70,9 +70,9 @@ def swim(
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from salamuscle.parameter_file import load_parameters
+    from salamuscle.io.parameter_file import load_parameters
+    from salamuscle.model.target import target_from_csv
     from salamuscle.swim import prepare_swim, run_swim
-    from salamuscle.target import target_from_csv
 
     body = morphology.load_robot(robot, tail=not no_tail)
     muscles, source = load_parameters(params, body) if params else (None, "given")

@@ -24,6 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, sin_cos, sin_cos_any
 from salamuscle.engine.dynamics import LINK_LENGTH, accelerations, joint_rotations
 from salamuscle.engine.forces import (
     JOINT_ARMATURE,
@@ -112,20 +113,19 @@ from salamuscle.engine.lanes import (
     lane_at,
     new_arena,
 )
-from salamuscle.joint import length_rate_kernel, muscle_lengths_kernel
-from salamuscle.tendon import (
+from salamuscle.model.joint import length_rate_kernel, muscle_lengths_kernel
+from salamuscle.model.tendon import (
     balanced_fibre_kernel,
     passive_fibre_length_kernel,
     unit_lengths_kernel,
 )
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos, sin_cos_any
-from salamuscle.wave import joint_wave_kernel
+from salamuscle.model.wave import joint_wave_kernel
 
 STIM_BURSTS, STIM_TABLE = 0, 1
 INTEGRATOR_EULER, INTEGRATOR_EXTRAPOLATED, INTEGRATOR_BDF2 = 0, 1, 2
 # Columns of the per-set, per-joint parameters (`rollout`'s ``muscles``): the muscles', the
-# joint's parallel tissue (N*m/rad, N*m*s/rad), the tendon ratio (`salamuscle.tendon`) and
-# the fast fibres' share of F_max (`salamuscle.fibres`).
+# joint's parallel tissue (N*m/rad, N*m*s/rad), the tendon ratio (`salamuscle.model.tendon`) and
+# the fast fibres' share of F_max (`salamuscle.model.fibres`).
 MUSCLE_F_MAX, MUSCLE_L_OPT, MUSCLE_R, MUSCLE_TISSUE_K, MUSCLE_TISSUE_C = range(5)
 MUSCLE_TENDON_RATIO, MUSCLE_FAST_FRACTION = 5, 6
 MUSCLE_COLUMNS = 7
@@ -391,7 +391,7 @@ def _update(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_ne
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _update_fibres(arena, lane, joints, na, dst, w, v_rel, types):
     """The fibres of slot ``dst`` once the joints' new state is known: each unit's new
-    length gives the fibre's change A + B Delta (`salamuscle.tendon`), which Newton's
+    length gives the fibre's change A + B Delta (`salamuscle.model.tendon`), which Newton's
     method then balances against the tendon at that length; its velocity follows from the
     length it started from (`FIBRE_HAT`). A rigid unit's fibre is the unit itself."""
     for j in range(na):
@@ -621,7 +621,7 @@ def _load_block(
 ):
     """The initial state and parameters of the block's particles into slots START and
     PREV (lanes past the last particle repeat it). A unit with a tendon keeps its optimum
-    length l_opt as a whole (`salamuscle.tendon`): `L_OPT` holds its fibre's, and its fibre
+    length l_opt as a whole (`salamuscle.model.tendon`): `L_OPT` holds its fibre's, and its fibre
     starts where the passive unit rests, at force-length width ``w``."""
     nj = joints.shape[0]
     na = muscles.shape[1]

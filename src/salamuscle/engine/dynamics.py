@@ -27,6 +27,7 @@ import math
 import numpy as np
 from numba import njit
 
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, sin_cos
 from salamuscle.engine.lanes import (
     ARMATURE,
     BASE_ACC,
@@ -52,7 +53,6 @@ from salamuscle.engine.lanes import (
     at,
     new_arena,
 )
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos
 
 LINK_LENGTH, LINK_COM, LINK_MASS_X, LINK_MASS_Y, LINK_INERTIA, LINK_DRAG_N, LINK_DRAG_T = range(7)
 LINK_REACTIVE = 7

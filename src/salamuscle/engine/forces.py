@@ -10,8 +10,7 @@ import math
 
 from numba import njit
 
-from salamuscle.emg import half_sine_burst_kernel
-from salamuscle.energy import metabolic_rate_kernel
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
 from salamuscle.engine.lanes import (
     ACT_EVAL,
     ACT_FAST_EVAL,
@@ -59,22 +58,23 @@ from salamuscle.engine.lanes import (
     at,
     lane_at,
 )
-from salamuscle.fibres import (
+from salamuscle.model.emg import half_sine_burst_kernel
+from salamuscle.model.energy import metabolic_rate_kernel
+from salamuscle.model.fibres import (
     FAST_SPEED_RATIO,
     T_ACTIVATION_FAST,
     fibre_state_kernel,
     recruitment_kernel,
 )
-from salamuscle.joint import length_rate_kernel, moment_arm_kernel, muscle_lengths_kernel
-from salamuscle.muscle import (
+from salamuscle.model.joint import length_rate_kernel, moment_arm_kernel, muscle_lengths_kernel
+from salamuscle.model.muscle import (
     B_ACTIVATION,
     T_ACTIVATION,
     activation_step_euler_kernel,
     activation_step_exact_kernel,
 )
-from salamuscle.tendon import unit_side_kernel
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH
-from salamuscle.wave import joint_wave_kernel
+from salamuscle.model.tendon import unit_side_kernel
+from salamuscle.model.wave import joint_wave_kernel
 
 MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD, MODE_TORQUE = 0, 1, 2, 3
 JOINT_STIFFNESS, JOINT_DAMPING, JOINT_REST_LENGTH, JOINT_LIMIT, JOINT_LIMIT_STIFFNESS = range(5)
@@ -120,7 +120,7 @@ def stimulate(arena, lane, n_muscle_joints, stimulation, t_stim):
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def activate(arena, n_muscle_joints, euler_activation, h_act, types):
     """The activation (`ACT_EVAL`, in place) after ``h_act`` s with the stimulation (`STIM`)
-    held: the exact update, or explicit Euler. With fibre ``types`` (`salamuscle.fibres`),
+    held: the exact update, or explicit Euler. With fibre ``types`` (`salamuscle.model.fibres`),
     `ACT_EVAL` is the slow fibres', driven by their recruited share of the stimulation,
     and `ACT_FAST_EVAL` the fast fibres', with their own time constant."""
     for j in range(n_muscle_joints):
@@ -169,9 +169,9 @@ def joint_torques(
     lengths, velocities and forces are kept), the PD controller or the motors' torques
     (`TAU_STEP`, the torque mode). With ``use_fd`` the muscle velocities are finite
     differences of the lengths over the stage's beta; with ``consistent`` the muscles act
-    through the arm r/2 sec^2(theta/2) instead of r/2 (`salamuscle.joint.moment_arm`); with
+    through the arm r/2 sec^2(theta/2) instead of r/2 (`salamuscle.model.joint.moment_arm`); with
     ``tendons`` they are muscle-tendon units (`muscle_tendon_torques`); with ``types`` each is
-    slow and fast fibres (`salamuscle.fibres`)."""
+    slow and fast fibres (`salamuscle.model.fibres`)."""
     for j in range(joints.shape[0]):
         r_ = j + 1
         k_spring = joints[j, JOINT_STIFFNESS]
@@ -276,7 +276,7 @@ def joint_torques(
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consistent, types):
-    """The muscles as muscle-tendon units (`salamuscle.tendon`): from the evaluated joint
+    """The muscles as muscle-tendon units (`salamuscle.model.tendon`): from the evaluated joint
     state, the fibres' evaluated lengths and velocities (`FIBRE_EV`, `FIBRE_V_EV`) and the
     lengths their update starts from (`FIBRE_HAT`), the tendons' forces into `TAU_PHYS`,
     what the units' relaxation over the step adds (`TAU_SHIFT`), their stiffness in series

@@ -67,7 +67,7 @@ TAU_CMD, TAU_NEXT, T_SWITCH, TAU_APPLIED, TAU_STEP = range(121, 126)
 # The particle's parallel tissue of joint j: a linear spring (N*m/rad) and damper
 # (N*m*s/rad) beside the muscles (thesis fig. 6.2).
 TISSUE_K, TISSUE_C = 126, 127
-# Joint j's muscle-tendon units (`salamuscle.tendon`), left (s = 0) and right (s = 1): the
+# Joint j's muscle-tendon units (`salamuscle.model.tendon`), left (s = 0) and right (s = 1): the
 # fibre's length and shortening velocity in each slot (+ 2 slot + s), the stage's evaluated
 # ones and the fibre length its update starts from (+ s), the fibre's update coefficients
 # and the unit's length at evaluation (+ s), the tendon's slack length (0: rigid), and
@@ -76,7 +76,7 @@ FIBRE = 128
 FIBRE_V = 138
 FIBRE_EV, FIBRE_V_EV, FIBRE_HAT, MTU_A, MTU_B, MTU_L_EV = range(148, 160, 2)
 TENDON_SLACK, TAU_SHIFT = 160, 161
-# Joint j's fast fibres (`salamuscle.fibres`), left and right: their activation in each slot
+# Joint j's fast fibres (`salamuscle.model.fibres`), left and right: their activation in each slot
 # (+ 2 slot + s), the stage's, and the one a force evaluation used (+ s), and the share of
 # F_max they hold; `ACT`, `ACT_EVAL` and `ACT_USED` are then the slow fibres'.
 ACT_FAST = 162

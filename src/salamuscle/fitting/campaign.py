@@ -21,8 +21,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from salamuscle import tomlfile
-from salamuscle.errors import InputError
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
 from salamuscle.fitting.run import FitConfig, FitResult, IterationReport, run_fit
 from salamuscle.fitting.store import RunStore
 

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from salamuscle.base.errors import InputError
 from salamuscle.engine import BLOCK
-from salamuscle.errors import InputError
 from salamuscle.fitting.objective import Evaluation, Objective
 
 

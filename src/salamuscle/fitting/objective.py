@@ -7,16 +7,19 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from salamuscle import analysis, protocol, validation
+from salamuscle import analysis
 from salamuscle.analysis import json_ready
-from salamuscle.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_emg_wave_speed
-from salamuscle.errors import InputError
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.fitting import defaults
 from salamuscle.fitting.spaces import ParameterSpace
-from salamuscle.joint import check_moment_arm
-from salamuscle.morphology import Robot
-from salamuscle.simulate import MuscleParameters, simulate
-from salamuscle.target import Target, target_for_robot
-from salamuscle.water import Water, link_hydrodynamics
+from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_emg_wave_speed
+from salamuscle.model.joint import check_moment_arm
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import Target, target_for_robot
+from salamuscle.model.water import Water, link_hydrodynamics
+from salamuscle.simulate import simulate
 
 FITNESS = ("inverse-error", "distance-per-error-energy")
 
@@ -59,16 +62,16 @@ class Objective:
     robot: Robot
     space: ParameterSpace
     target: Target
-    duration: float = protocol.DURATION
-    transient: float = protocol.TRANSIENT
-    dt: float = protocol.SEARCH_DT
-    integrator: str = protocol.SEARCH_INTEGRATOR
+    duration: float = analysis.DEFAULT_DURATION
+    transient: float = analysis.DEFAULT_TRANSIENT
+    dt: float = defaults.SEARCH_DT
+    integrator: str = defaults.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     water: Water = field(default_factory=Water)
     w: float | None = None  # force-length width; None: the robot's rescaled w
-    limit_penalty: float = protocol.LIMIT_PENALTY
-    moment_arm: str = "thesis"  # `salamuscle.joint.moment_arm`
-    emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED  # BL per cycle, `salamuscle.emg`
+    limit_penalty: float = defaults.LIMIT_PENALTY
+    moment_arm: str = "thesis"  # `salamuscle.model.joint.moment_arm`
+    emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED  # BL per cycle, `salamuscle.model.emg`
 
     def __post_init__(self) -> None:
         if self.fitness not in FITNESS:

@@ -44,8 +44,8 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from salamuscle import validation
-from salamuscle.errors import InputError
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
 
 __all__ = [
     "CMAES",

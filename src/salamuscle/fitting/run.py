@@ -15,19 +15,23 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__, morphology, protocol
-from salamuscle.emg import DEFAULT_EMG_WAVE_SPEED
-from salamuscle.errors import InputError
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
+from salamuscle.base.version import __version__
+from salamuscle.fitting import defaults
 from salamuscle.fitting.executors import LocalExecutor
 from salamuscle.fitting.objective import FITNESS, Objective
 from salamuscle.fitting.optimizers import KINDS as OPTIMIZERS
 from salamuscle.fitting.optimizers import make_optimizer, restore
 from salamuscle.fitting.spaces import ParameterSpace, load_space
 from salamuscle.fitting.store import RunStore
-from salamuscle.simulate import INTEGRATORS, MuscleParameters
+from salamuscle.model import morphology
+from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.target import Target, target_from_csv, thesis_target
+from salamuscle.model.water import Water
+from salamuscle.simulate import INTEGRATORS
 from salamuscle.swim import SwimSetup, prepare_swim
-from salamuscle.target import Target, target_from_csv, thesis_target
-from salamuscle.water import Water
 
 
 @dataclass(frozen=True)
@@ -38,27 +42,27 @@ class FitConfig:
     (PSO: topology, inertia, cognitive, social, max_velocity; CMA-ES: sigma0). ``w`` is the
     force-length width (None: the robot's rescaled w, thesis eq. 3.4). ``water`` holds
     `Water.with_options` changes to the default water, ``moment_arm`` the muscles' arm
-    (`salamuscle.joint.moment_arm`), ``emg_wave_speed`` the speed of the reconstructed EMG's
-    wave in BL per cycle (`salamuscle.emg.wave_speed_phase_lag_profile`; a store written
+    (`salamuscle.model.joint.moment_arm`), ``emg_wave_speed`` the speed of the reconstructed EMG's
+    wave in BL per cycle (`salamuscle.model.emg.wave_speed_phase_lag_profile`; a store written
     before it existed reads as the default, 1)."""
 
     robot: str = "salamander"
     tail: bool = True
     space: str = "full"
     frequency: float = 1.0
-    population: int = protocol.POPULATION
-    iterations: int = protocol.ITERATIONS
+    population: int = defaults.POPULATION
+    iterations: int = defaults.ITERATIONS
     optimizer: str = "pso"
     seed: int = 0
-    duration: float = protocol.DURATION
-    transient: float = protocol.TRANSIENT
-    dt: float = protocol.SEARCH_DT
-    integrator: str = protocol.SEARCH_INTEGRATOR
+    duration: float = analysis.DEFAULT_DURATION
+    transient: float = analysis.DEFAULT_TRANSIENT
+    dt: float = defaults.SEARCH_DT
+    integrator: str = defaults.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     target: str | None = None
     optimizer_options: dict = field(default_factory=dict)
     w: float | None = None
-    limit_penalty: float = protocol.LIMIT_PENALTY
+    limit_penalty: float = defaults.LIMIT_PENALTY
     water: dict = field(default_factory=dict)
     moment_arm: str = "thesis"
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
@@ -274,7 +278,7 @@ def _result(name, status, done, optimizer, space) -> FitResult:
 
 def export_parameters(store: RunStore, name: str, path: str | Path) -> Path:
     """Write run ``name``'s best parameters as a `swim --params` file."""
-    from salamuscle.parameter_file import write_parameters
+    from salamuscle.io.parameter_file import write_parameters
 
     record = store.run(name)
     if record.best_unit is None:

@@ -10,7 +10,7 @@ Two kinds of space:
 A space may also open the extensions of thesis 6.3, each per joint in a per-joint space and
 one value along the body in a profile space: the joints' parallel tissue (fig. 6.2), a
 spring and a damper, scaled along the body by the weight profile (suffix ``+tissue``), and
-the muscles' tendon ratio (`salamuscle.tendon`, the same everywhere along the body; suffix
+the muscles' tendon ratio (`salamuscle.model.tendon`, the same everywhere along the body; suffix
 ``+tendon``), and the share of fast fibres in two fibre populations (thesis 6.3.1, the
 same everywhere; suffix ``+fibres``). Suffixes combine: ``full+tissue+tendon``. Every
 space ends with the TimeLag dimension, the stimulation delay in [0, 1/f).
@@ -28,11 +28,13 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import morphology, reference, tomlfile
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
-from salamuscle.simulate import TISSUE_DAMPING_MAX, TISSUE_STIFFNESS_MAX, MuscleParameters
-from salamuscle.tendon import TENDON_RATIO_MAX, TENDON_RATIO_MIN
+from salamuscle import reference
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import TISSUE_DAMPING_MAX, TISSUE_STIFFNESS_MAX, MuscleParameters
+from salamuscle.model.tendon import TENDON_RATIO_MAX, TENDON_RATIO_MIN
 
 F_MAX_RANGE = (0.0, 200.0)  # N
 L_OPT_FULL = (0.724, 1.615)  # x segment length: the middle of the force-length bell

@@ -23,10 +23,10 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import protocol
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
+from salamuscle.fitting import defaults
 
-DEFAULT_STORE = protocol.STORE
+DEFAULT_STORE = defaults.STORE
 STATUSES = ("running", "stopped", "done")
 
 _SCHEMA = """

@@ -55,7 +55,7 @@ class TargetKinematics:
     """Median salamander joint kinematics at 1 Hz (thesis table 2.1).
 
     ``phase_lag_rad[j]`` is the lag of joint j behind joint j-1 (NaN for the first joint).
-    `salamuscle.target.thesis_target` turns it into the desired angles.
+    `salamuscle.model.target.thesis_target` turns it into the desired angles.
     """
 
     joint: np.ndarray

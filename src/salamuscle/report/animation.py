@@ -1,7 +1,7 @@
 """Animation of a simulated swimmer seen from above, its muscles coloured by activation
 (the thesis' "BodyMuscleActivity" video).
 
-Geometry, in the engine's convention (`salamuscle.engine.dynamics`, `salamuscle.joint`):
+Geometry, in the engine's convention (`salamuscle.engine.dynamics`, `salamuscle.model.joint`):
 each link's forward direction points from its back end towards the head, and its left is
 that direction turned 90 degrees counter-clockwise. A joint angle theta > 0 bends the body
 concave to the left, so the drawn left muscle is then the shorter one, as the model's.
@@ -22,9 +22,9 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import LinearSegmentedColormap, Normalize
 from matplotlib.figure import Figure
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.morphology import Robot
 from salamuscle.simulate import Trajectory
 
 VIEW_WIDTH_BL = 1.3  # width of the view box, in body lengths

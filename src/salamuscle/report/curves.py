@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from salamuscle import fibres, joint, muscle, tendon
-from salamuscle.emg import LEFT, RIGHT, Stimulation
+from salamuscle.model import fibres, joint, muscle, tendon
+from salamuscle.model.emg import LEFT, RIGHT, Stimulation
 
 
 def subplots(*grid, figsize: tuple[float, float], layout: str = "constrained", **options):

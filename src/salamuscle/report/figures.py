@@ -9,12 +9,12 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import muscle
 from salamuscle.analysis import SwimAnalysis, wrap_cycles
-from salamuscle.emg import LEFT, RIGHT
+from salamuscle.model import muscle
+from salamuscle.model.emg import LEFT, RIGHT
+from salamuscle.model.target import Target
 from salamuscle.reference import PublishedTiming
 from salamuscle.report.curves import save_figure, subplots
-from salamuscle.target import Target
 
 ROBOT_STYLE = {"color": "tab:blue", "marker": "o", "label": "robot"}
 ANIMAL_STYLE = {"color": "black", "marker": "s", "ls": "--", "label": "salamander"}

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__
 from salamuscle.analysis import SwimAnalysis
+from salamuscle.base.version import __version__
 from salamuscle.reference import PublishedTiming, published_emg_timing
 from salamuscle.report.html import Figure, Section, Table, write_page
 

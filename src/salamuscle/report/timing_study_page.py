@@ -12,7 +12,7 @@ import numpy as np
 from matplotlib.cm import ScalarMappable
 from matplotlib.colors import Normalize
 
-from salamuscle import __version__
+from salamuscle.base.version import __version__
 from salamuscle.reference import PublishedTiming, published_emg_timing
 from salamuscle.report.curves import save_figure, subplots
 from salamuscle.report.html import Figure, Section, Table, write_page
@@ -233,7 +233,7 @@ RULE = [
 
 def write_timing_study_page(study, folder: Path) -> list[Path]:
     """Write ``folder/figures/onset_along_body.png``, ``folder/figures/error_energy.png``
-    and ``folder/report.html`` for the `salamuscle.timing_study.TimingStudy` ``study``;
+    and ``folder/report.html`` for the `salamuscle.studies.timing.TimingStudy` ``study``;
     returns their paths."""
     models = list(study.models)
     published = published_emg_timing()

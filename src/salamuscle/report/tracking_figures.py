@@ -7,8 +7,8 @@ from pathlib import Path
 import matplotlib
 import numpy as np
 
+from salamuscle.model.target import Target
 from salamuscle.report.curves import save_figure, subplots
-from salamuscle.target import Target
 
 
 def sine_fit_figure(trial, path: Path) -> Path:

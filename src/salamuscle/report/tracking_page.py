@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__
-from salamuscle.joint import rescaled_w
+from salamuscle.base.version import __version__
+from salamuscle.model.joint import rescaled_w
 from salamuscle.report.html import Figure, Section, Table, write_page
 
 CAPTIONS = {

@@ -25,8 +25,8 @@ from pathlib import Path
 import can
 from cantools.database.can import Database
 
-from salamuscle import tomlfile
-from salamuscle.errors import InputError
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
 from salamuscle.robot.protocol import BUILTIN, LAYOUTS, read_dbc, signal_range
 
 DEFAULT_FILE = "robot.toml"

@@ -24,13 +24,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.muscle import euler_stability_limit
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
+from salamuscle.robot.codec import Codec
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.link import Link
-from salamuscle.robot.protocol import Codec
 from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
 
 READ_MODES = ("broadcast", "poll")

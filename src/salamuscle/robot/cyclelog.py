@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 SIDES = ("left", "right")
 FORMATS = (".parquet", ".csv")

@@ -1,10 +1,10 @@
 """What the head computes each cycle (thesis 5.1): stimulation -> activation -> muscle
 forces -> joint torques, from the measured joint angles and the velocities derived from
-them, with the project's own muscle and joint kernels (`salamuscle.muscle`,
-`salamuscle.joint`: the very functions the engine inlines), or a PD position law, or the
+them, with the project's own muscle and joint kernels (`salamuscle.model.muscle`,
+`salamuscle.model.joint`: the very functions the engine inlines), or a PD position law, or the
 muscles' passive forces alone.
 
-Angles in rad (> 0 bends the joint to the left, `salamuscle.joint`), velocities in rad/s,
+Angles in rad (> 0 bends the joint to the left, `salamuscle.model.joint`), velocities in rad/s,
 torques in N*m (> 0 increases the angle), times in s.
 """
 
@@ -16,18 +16,18 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from salamuscle import validation
-from salamuscle.emg import ReconstructedEMG, RecordedEMG
-from salamuscle.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metabolic_rate_kernel
-from salamuscle.errors import InputError
-from salamuscle.joint import (
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
+from salamuscle.model.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metabolic_rate_kernel
+from salamuscle.model.joint import (
     joint_torque_kernel,
     length_rate_kernel,
     muscle_lengths_kernel,
     rescaled_w,
 )
-from salamuscle.morphology import Robot
-from salamuscle.muscle import (
+from salamuscle.model.morphology import Robot
+from salamuscle.model.muscle import (
     B_ACTIVATION,
     T_ACTIVATION,
     V_MAX_PER_L_OPT,
@@ -35,8 +35,8 @@ from salamuscle.muscle import (
     activation_step_exact_kernel,
     muscle_state_kernel,
 )
-from salamuscle.simulate import MuscleParameters
-from salamuscle.wave import JointWave
+from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.wave import JointWave
 
 MODES = ("muscle", "pd", "passive")
 ACTIVATION_UPDATES = ("exact", "euler")

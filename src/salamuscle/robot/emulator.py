@@ -32,12 +32,12 @@ from dataclasses import dataclass, field
 import can
 import numpy as np
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.morphology import Robot
+from salamuscle.model.water import Water
 from salamuscle.plant import Plant
-from salamuscle.robot.protocol import Codec
-from salamuscle.water import Water
+from salamuscle.robot.codec import Codec
 
 # Bits of a standard-id data frame besides its data (start of frame to interframe space),
 # and the worst-case stuff bits over the part that is stuffed (34 bits + the data).

@@ -1,5 +1,6 @@
 """The bus protocol of the modular robot (thesis 5.3), as data: a DBC file names the frames
-and their signals, and `Codec` turns physical values into `can.Message` and back through
+and their signals (`LAYOUTS` says where each kind of frame lives), and
+`salamuscle.robot.codec.Codec` turns physical values into `can.Message` and back through
 cantools, never by hand-packed bytes.
 
 The head (master) asks the joint modules (slaves) for their angle, speed or torque, one
@@ -12,7 +13,7 @@ The shipped layout (``data/salamander_modules.dbc``) is this project's choice: t
 firmware's is not published. A lab passes its own DBC; messages and signals are found by
 the names in `LAYOUTS`. docs/robot-protocol.md has the frame table.
 
-Units and signs, as in `salamuscle.joint`: angles in rad, > 0 bending the joint to the
+Units and signs, as in `salamuscle.model.joint`: angles in rad, > 0 bending the joint to the
 left; speeds in rad/s, the angle's time derivative; torques in N*m, > 0 acting to increase
 the angle. On the bus a value is counts (the DBC signal's value): the physical value times
 its `ProtocolConfig` scale, rounded to the nearest count.
@@ -20,37 +21,18 @@ its `ProtocolConfig` scale, rounded to the nearest count.
 
 from __future__ import annotations
 
-import logging
 import math
-from collections import Counter
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
-from typing import TYPE_CHECKING
 
-import can
 import cantools
-from cantools.database.can import Database, Message, Signal
+from cantools.database.can import Database, Signal
 
-from salamuscle.errors import InputError
-
-if TYPE_CHECKING:
-    from salamuscle.robot.config import RobotConfig
+from salamuscle.base.errors import InputError
 
 BUILTIN = "builtin"  # the value of protocol.dbc that names the packaged DBC
 DBC_FILE = "salamander_modules.dbc"
-
-# Why decode refused a frame: the keys of `Codec.rejected`.
-REASONS = (
-    "unknown id",
-    "extended id",
-    "remote frame",
-    "error frame",
-    "wrong length",
-    "out of range",
-)
-
-_log = logging.getLogger("salamuscle.robot")
 
 
 @dataclass(frozen=True)
@@ -90,19 +72,6 @@ LAYOUTS: dict[str, Layout] = {
     ),
     "torque_ack": Layout("TorqueAck", "sdn"),
 }
-
-
-@dataclass(frozen=True)
-class Frame:
-    """One decoded frame. ``kind``: a key of `LAYOUTS`; ``module``: the dst of a request or
-    command (a module id or the broadcast address) or the sdn of a reply or acknowledge;
-    ``value``: rad, rad/s or N*m (None for requests and acknowledges); ``ack``: for a torque
-    command, whether it asks for an acknowledge (None otherwise)."""
-
-    kind: str
-    module: int
-    value: float | None = None
-    ack: bool | None = None
 
 
 def read_dbc(dbc: str | Path) -> Database:
@@ -170,154 +139,3 @@ def signal_range(signal: Signal) -> tuple[float, float]:
     if signal.maximum is not None:
         high = min(high, signal.maximum)
     return low, high
-
-
-@dataclass(frozen=True)
-class _Spec:
-    """One kind of frame as this codec speaks it."""
-
-    kind: str
-    layout: Layout
-    message: Message
-    ranges: dict[str, tuple[float, float]]  # signal name -> allowed values, DBC units
-    scale: float | None  # counts per physical unit
-
-
-class Codec:
-    """Encodes and decodes the frames of `LAYOUTS` for one `RobotConfig`: its DBC (loaded
-    once, when the configuration was made), its scales, its module ids and broadcast address.
-
-    Encoders refuse, with an InputError, a module id that is not configured (requests and
-    commands may also go to ``broadcast``) and a value that does not fit its signal.
-    `decode` never raises: it returns None and counts the reason in ``rejected``.
-    """
-
-    def __init__(self, config: RobotConfig) -> None:
-        self.config = config
-        self.module_ids: tuple[int, ...] = config.module_ids
-        self.broadcast: int = config.protocol.broadcast
-        self.rejected: Counter[str] = Counter()
-        self._modules = frozenset(self.module_ids)
-        self._addresses = self._modules | {self.broadcast}
-        database = config.protocol.database
-        self._specs: dict[str, _Spec] = {}
-        for kind, layout in LAYOUTS.items():
-            message = database.get_message_by_name(layout.message)
-            ranges = {s: signal_range(message.get_signal_by_name(s)) for s in layout.signals}
-            scale = None if layout.scale is None else getattr(config.protocol, layout.scale)
-            self._specs[kind] = _Spec(kind, layout, message, ranges, scale)
-        self._by_id = {spec.message.frame_id: spec for spec in self._specs.values()}
-
-    # Frames the head sends.
-    def position_request(self, dst: int) -> can.Message:
-        """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint angle."""
-        return self._encode("position_request", dst)
-
-    def speed_request(self, dst: int) -> can.Message:
-        """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint speed."""
-        return self._encode("speed_request", dst)
-
-    def torque_request(self, dst: int) -> can.Message:
-        """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint torque."""
-        return self._encode("torque_request", dst)
-
-    def torque_command(self, dst: int, torque_nm: float, ack: bool) -> can.Message:
-        """Set module ``dst``'s torque to ``torque_nm`` N*m (> 0 increases the angle); with
-        ``ack`` the module answers with a torque acknowledge once it has taken it."""
-        return self._encode("torque_command", dst, torque_nm, ack)
-
-    # Frames a module sends (for emulated modules).
-    def position_reply(self, sdn: int, angle_rad: float) -> can.Message:
-        """Module ``sdn``'s joint angle, rad (> 0 bent to the left)."""
-        return self._encode("position_reply", sdn, angle_rad)
-
-    def speed_reply(self, sdn: int, rad_s: float) -> can.Message:
-        """Module ``sdn``'s joint speed, rad/s (> 0 while the angle increases)."""
-        return self._encode("speed_reply", sdn, rad_s)
-
-    def torque_reply(self, sdn: int, torque_nm: float) -> can.Message:
-        """Module ``sdn``'s joint torque, N*m (> 0 acts to increase the angle)."""
-        return self._encode("torque_reply", sdn, torque_nm)
-
-    def torque_ack(self, sdn: int) -> can.Message:
-        """Module ``sdn`` acknowledges a torque command."""
-        return self._encode("torque_ack", sdn)
-
-    def decode(self, message: can.Message) -> Frame | None:
-        """The frame ``message`` carries, or None (counted in ``rejected`` under one of
-        `REASONS`, and logged at debug level) when it is not one this codec accepts."""
-        if message.is_error_frame:
-            return self._reject("error frame", message)
-        if message.is_remote_frame:
-            return self._reject("remote frame", message)
-        if message.is_extended_id:
-            return self._reject("extended id", message)
-        spec = self._by_id.get(message.arbitration_id)
-        if spec is None:
-            return self._reject("unknown id", message)
-        if len(message.data) != spec.message.length:
-            return self._reject("wrong length", message)
-        values = spec.message.decode(bytes(message.data), decode_choices=False)
-        layout = spec.layout
-        if not all(low <= values[s] <= high for s, (low, high) in spec.ranges.items()):
-            return self._reject("out of range", message)
-        module = values[layout.address]
-        if module not in (self._modules if layout.from_module else self._addresses):
-            return self._reject("out of range", message)
-        return Frame(
-            spec.kind,
-            int(module),
-            None if layout.value is None else values[layout.value] / spec.scale,
-            None if layout.flag is None else bool(values[layout.flag]),
-        )
-
-    def _reject(self, reason: str, message: can.Message) -> None:
-        self.rejected[reason] += 1
-        _log.debug(
-            "rejected CAN frame (%s): id 0x%03X, data [%s]",
-            reason,
-            message.arbitration_id,
-            bytes(message.data).hex(" "),
-        )
-
-    def _encode(
-        self, kind: str, module: int, value: float | None = None, flag: bool | None = None
-    ) -> can.Message:
-        spec = self._specs[kind]
-        layout = spec.layout
-        allowed = self._modules if layout.from_module else self._addresses
-        if isinstance(module, bool) or not isinstance(module, int) or module not in allowed:
-            also = "" if layout.from_module else f" or the broadcast address {self.broadcast}"
-            raise InputError(
-                f"{kind}: {layout.address} = {module!r} is not a configured module id "
-                f"({', '.join(map(str, self.module_ids))}){also}."
-            )
-        # Signals this project does not use (a lab's DBC may have some) keep their initial value.
-        raw = {s.name: s.raw_initial or 0 for s in spec.message.signals}
-        raw[layout.address] = self._raw(spec, layout.address, module)
-        if layout.flag is not None:
-            raw[layout.flag] = self._raw(spec, layout.flag, 1 if flag else 0)
-        if layout.value is not None:
-            raw[layout.value] = self._value_raw(spec, value)
-        data = spec.message.encode(raw, scaling=False, strict=False)
-        return can.Message(arbitration_id=spec.message.frame_id, data=data, is_extended_id=False)
-
-    @staticmethod
-    def _raw(spec: _Spec, name: str, counts: float) -> int | float:
-        return spec.message.get_signal_by_name(name).conversion.numeric_scaled_to_raw(counts)
-
-    def _value_raw(self, spec: _Spec, value: float) -> int | float:
-        layout = spec.layout
-        signal = spec.message.get_signal_by_name(layout.value)
-        low, high = spec.ranges[layout.value]
-        value = float(value)
-        if math.isfinite(value):
-            raw = signal.conversion.numeric_scaled_to_raw(value * spec.scale)
-            if low <= signal.conversion.raw_to_scaled(raw, False) <= high:
-                return raw
-        raise InputError(
-            f"{spec.kind}: {layout.value} = {value!r} {layout.unit} does not fit "
-            f"{layout.message}.{layout.value}, which holds {low / spec.scale:.6g}.."
-            f"{high / spec.scale:.6g} {layout.unit} ({low:g}..{high:g} counts at "
-            f"protocol.{layout.scale} = {spec.scale:g})."
-        )

@@ -9,8 +9,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from salamuscle import validation
-from salamuscle.errors import InputError
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
 from salamuscle.robot import defaults
 
 

@@ -13,20 +13,21 @@ import can
 import numpy as np
 import pandas as pd
 
-from salamuscle import validation
-from salamuscle.emg import ReconstructedEMG, default_phase_lag_profile
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.emg import ReconstructedEMG, default_phase_lag_profile
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import JointLimits
+from salamuscle.model.water import Water
 from salamuscle.robot import defaults
+from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings, RunSummary
 from salamuscle.robot.cyclelog import SIDES, CycleLog
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
 from salamuscle.robot.link import RealTimeLink, SimulatedLink
-from salamuscle.robot.protocol import Codec
-from salamuscle.simulate import JointLimits, SimulationInputs, Trajectory
-from salamuscle.water import Water
+from salamuscle.simulate import SimulationInputs, Trajectory
 
 CLOCKS = ("simulated", "real")
 RECORD_INTERVAL = 0.01  # s, the trajectory's grid, as `simulate`'s default

@@ -8,7 +8,7 @@ whole pipeline over a trial sheet), `analyse_trial` (one trial), the readers
 `synthetic.write_trials` (a data set with known answers).
 """
 
-from salamuscle.exports import lazy_exports
+from salamuscle.base.lazy import lazy_exports
 
 _EXPORTS = {
     "salamuscle.tracking.pipeline": ("KinematicsResult", "run_kinematics"),

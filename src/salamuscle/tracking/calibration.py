@@ -31,8 +31,8 @@ import numpy as np
 from scipy.interpolate import LinearNDInterpolator
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
-from salamuscle import tomlfile
-from salamuscle.errors import InputError
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
 from salamuscle.tracking.tracks import TrackingWarning
 
 DISTORTION_COLUMNS = ("distorted_x", "distorted_y", "corrected_x", "corrected_y")

@@ -23,7 +23,7 @@ from types import MappingProxyType
 
 import numpy as np
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.tracking.tracks import VIEWS, Tracks
 
 ORIGINS = ("top-left", "bottom-left")

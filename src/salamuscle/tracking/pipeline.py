@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle.errors import InputError
-from salamuscle.output_folder import check_replaceable, write_staged
-from salamuscle.target import Target, write_target_csv
+from salamuscle.base.errors import InputError
+from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.model.target import Target, write_target_csv
 from salamuscle.tracking import formats, signals
 from salamuscle.tracking.calibration import read_calibration
 from salamuscle.tracking.tracks import TrackingWarning, Tracks

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.interpolate import make_interp_spline
 
 from salamuscle.analysis import wrap_angle
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 ROBOT_SEGMENTS = 8
 ROBOT_SEGMENTS_PER_REFERENCE = 4.5  # the robot has 4.5 segments from head base to hips

@@ -26,7 +26,7 @@ from scipy.interpolate import CubicSpline, make_smoothing_spline
 from scipy.optimize import minimize_scalar
 
 from salamuscle import analysis
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 DEFAULT_MAX_GAP = 3  # tracked frames in a row that may be missing and interpolated
 SMOOTHING_METHODS = ("harmonics", "gcv", "csaps")

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 VIEWS = ("top", "side")
 

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from salamuscle import analysis
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 from salamuscle.tracking import segmentation, signals
 from salamuscle.tracking.tracks import TrackingWarning, Tracks
 

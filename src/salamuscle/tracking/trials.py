@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 from scipy.stats import pearsonr
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.target import Target
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.target import Target
 from salamuscle.tracking.trial import TrialKinematics
 
 SHEET_COLUMNS = (
@@ -197,7 +197,7 @@ class Summary:
     def target(self, source: str, amplitude: str = "max") -> Target:
         """The 1 Hz target the fitting reads (median, with the spreads); ``amplitude`` picks
         the (max-min)/2 amplitudes (``"max"``, the thesis' choice) or the sine-fit ones
-        (``"sinefit"``), as `salamuscle.target.thesis_target` does."""
+        (``"sinefit"``), as `salamuscle.model.target.thesis_target` does."""
         rows = {
             "max": (self.amplitude_median, self.amplitude_sd),
             "sinefit": (self.sinefit_amplitude_median, self.sinefit_amplitude_sd),

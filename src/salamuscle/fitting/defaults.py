@@ -1,12 +1,12 @@
 """The thesis' fitting protocol in numbers (MODEL.md section 6, thesis 4.3-4.4), and the
 search settings this project chose: written once here, read by the fitting API, the
-command line and the campaigns. A light module (no numerical imports), so the command line
-can show these defaults without loading the engine."""
+command line and the campaigns. How long a particle swims and from when its error counts
+are the swim's own protocol (`salamuscle.analysis.DEFAULT_DURATION` and
+`DEFAULT_TRANSIENT`): a fit scores its particles as a swim scores its set. A light module
+(no numerical imports)."""
 
 POPULATION = 200  # particles per iteration
 ITERATIONS = 200
-DURATION = 10.0  # s simulated per particle
-TRANSIENT = 5.0  # s; the error is measured from here on
 # The search step: first-order at 4 ms ranks fitness like the 0.1 ms reference (Spearman
 # 0.995 over 40 Full-box sets, docs/engine.md) at 5-7 times the speed of the default step.
 SEARCH_DT = 4e-3  # s

@@ -16,14 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__, analysis, morphology
-from salamuscle.output_folder import check_replaceable, write_staged
+from salamuscle import analysis
+from salamuscle.base.version import __version__
+from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.model import morphology
+from salamuscle.model.parameters import MuscleParameters
 from salamuscle.robot.controller import LoopSettings
 from salamuscle.robot.cyclelog import n_joints, timing
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import Faults, Timing
 from salamuscle.robot.session import EmulatedRun, emulate, robot_test_stimulation
-from salamuscle.simulate import MuscleParameters
 
 MARKER = "study.json"
 # Thesis 5.3: the loop time of each step, 8 modules, ms (low, high).
@@ -194,7 +196,7 @@ def write_studies(
     ``out/index.html`` (tables, figures) and ``out/study.json`` (every number); returns the
     page's path. A folder holding an earlier study is only replaced with ``overwrite``."""
     from salamuscle.report.html import Figure, Section, Table, write_page
-    from salamuscle.report.robot_figures import faults_figure, ladder_figure, stability_figure
+    from salamuscle.robot.figures import faults_figure, ladder_figure, stability_figure
 
     out = Path(out)
     check_replaceable(out, MARKER, overwrite, "a robot study")

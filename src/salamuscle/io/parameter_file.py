@@ -7,7 +7,7 @@
     tissue_stiffness = [...]    # N*m/rad, optional (default 0): the joint's parallel tissue
     tissue_damping = [...]      # N*m*s/rad, optional (default 0)
     tendon_ratio = [...]        # tendon slack length per fibre optimum, optional (default
-                                # 0: the thesis' rigid muscle; `salamuscle.tendon`)
+                                # 0: the thesis' rigid muscle; `salamuscle.model.tendon`)
     fast_fraction = [...]       # share of F_max in fast fibres, optional (left out: one
                                 # fibre population, the thesis'; docs/model.md)
 
@@ -25,10 +25,11 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import morphology, tomlfile
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
-from salamuscle.simulate import MuscleParameters
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Robot
+from salamuscle.model.parameters import MuscleParameters
 
 KEYS = {"f_max", "l_opt", "r", "time_lag"}
 OPTIONAL_KEYS = {"tissue_stiffness", "tissue_damping", "tendon_ratio", "fast_fraction"}

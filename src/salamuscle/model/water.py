@@ -30,9 +30,9 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.morphology import Module, Robot
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.morphology import Module, Robot
 
 WATER_DENSITY = 1000.0  # kg/m^3
 

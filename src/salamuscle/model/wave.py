@@ -15,7 +15,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from salamuscle import validation, vecmath
+from salamuscle.base import validation, vecmath
 
 
 @njit(cache=True, fastmath=vecmath.FASTMATH, error_model=vecmath.ERROR_MODEL, inline="always")

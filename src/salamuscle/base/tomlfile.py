@@ -6,7 +6,7 @@ from __future__ import annotations
 import tomllib
 from pathlib import Path
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 
 def load(path: str | Path) -> dict:

@@ -21,10 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import morphology, reference, validation
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
-from salamuscle.wave import JointWave
+from salamuscle import reference
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model import morphology
+from salamuscle.model.morphology import Robot
+from salamuscle.model.wave import JointWave
 
 CSV_COLUMNS = ("joint", "amplitude_rad", "phase_lag_rad")
 CSV_SPREAD_COLUMNS = ("amplitude_sd_rad", "phase_lag_sd_rad")

@@ -9,7 +9,7 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 
 def check_replaceable(out: Path, marker: str, overwrite: bool, holds: str) -> None:

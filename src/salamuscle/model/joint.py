@@ -27,10 +27,10 @@ import numpy as np
 from numba import njit, vectorize
 from numpy.typing import ArrayLike
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.muscle import V_MAX_PER_L_OPT, W_ANIMAL, muscle_force_kernel
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
+from salamuscle.model.muscle import V_MAX_PER_L_OPT, W_ANIMAL, muscle_force_kernel
 
 ANGLE_RATIO = 0.32  # joint amplitude, real 16-vertebra over robot segmentation (thesis fig 3.22)
 LENGTH_RATIO = 4.5 / 16.0  # segment length, real over robot, over the reference length

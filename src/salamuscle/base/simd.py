@@ -16,7 +16,7 @@ Rapids, one block-step of the tailed salamander, one thread):
   ``NUMBA_CPU_FEATURES`` or where the CPU has no AVX-512.
 
 Neither changes the engine's results: it uses neither fused multiply-adds nor reassociation
-(`salamuscle.vecmath.FASTMATH`), so vector and scalar code round alike.
+(`salamuscle.base.vecmath.FASTMATH`), so vector and scalar code round alike.
 """
 
 import llvmlite.binding as llvm

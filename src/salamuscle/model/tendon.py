@@ -52,8 +52,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from salamuscle.fibres import fibre_state_kernel
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
+from salamuscle.model.fibres import fibre_state_kernel
 
 EPS_REF = 0.04  # tendon strain at F_max (Geyer et al. 2003)
 FIBRE_DAMPING = 1e-4  # x F_max / v_max: the fibre's parallel damping
@@ -142,7 +142,7 @@ def _unit_side(
     # fibre's active force (N), the force to expect over the step (N), its slopes in the
     # unit's length (N/m) and shortening velocity (N s/m, > 0 resisting), and the fibre
     # update's A (m) and B (1); ``types``, ``a_fast`` and ``fast`` are the fibre
-    # populations (`salamuscle.fibres`, ``a`` the slow ones' activation). A branch, not a
+    # populations (`salamuscle.model.fibres`, ``a`` the slow ones' activation). A branch, not a
     # select: the unit's step costs the rigid muscle's twice over, and lanes of one batch
     # rarely mix the two.
     if l_slack <= 0.0:

@@ -18,9 +18,9 @@ import numpy as np
 from numba import njit, vectorize
 from numpy.typing import ArrayLike
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH, exp_nonpositive
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, exp_nonpositive
 
 # The compiled kernels run inside the engine's loops over SIMD lanes (see vecmath), inlined.
 _KERNEL = {"cache": True, "fastmath": FASTMATH, "error_model": ERROR_MODEL, "inline": "always"}

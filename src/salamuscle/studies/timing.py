@@ -23,12 +23,13 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import __version__, analysis
-from salamuscle.errors import InputError
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
+from salamuscle.base.version import __version__
 from salamuscle.fitting.campaign import Campaign, run_campaign
 from salamuscle.fitting.run import FitConfig
 from salamuscle.fitting.store import RunStore
-from salamuscle.output_folder import check_replaceable, write_staged
+from salamuscle.io.output_folder import check_replaceable, write_staged
 from salamuscle.swim import simulate_swim
 
 MARKER = "study.json"

@@ -5,7 +5,7 @@ A muscle with a share phi (``fast_fraction``, in [0, 1]) of its F_max in fast fi
 
     F = F_max f_l(l) [(1 - phi) a_s f_v(v; v_max,s) + phi a_f f_v(v; v_max,f)] + F_pe(l),
 
-Geyer's curves (`salamuscle.muscle`) with one passive element. Each population has its
+Geyer's curves (`salamuscle.model.muscle`) with one passive element. Each population has its
 own Zajac activation, a_s with T_act,s and a_f with T_act,f (the same B), driven by its own
 excitation. **Recruitment** follows the size principle (Henneman 1957: small, slow motor
 units first) in the form of Bhargava et al. (2004), which the energy model uses too:
@@ -27,8 +27,8 @@ import math
 
 from numba import njit
 
-from salamuscle.muscle import T_ACTIVATION, muscle_state_kernel
-from salamuscle.vecmath import ERROR_MODEL, FASTMATH, sin_cos
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, sin_cos
+from salamuscle.model.muscle import T_ACTIVATION, muscle_state_kernel
 
 FAST_SPEED_RATIO = 2.5  # v_max of the fast fibres per the slow ones'
 FAST_TIME_RATIO = 0.5  # T_act of the fast fibres per the slow ones'

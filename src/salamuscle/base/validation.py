@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
-from salamuscle.errors import InputError
+from salamuscle.base.errors import InputError
 
 
 def _first_offender(values: np.ndarray, bad: np.ndarray) -> float:

@@ -27,9 +27,10 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from salamuscle import reference, validation, vecmath
-from salamuscle.errors import InputError
-from salamuscle.morphology import Robot
+from salamuscle import reference
+from salamuscle.base import validation, vecmath
+from salamuscle.base.errors import InputError
+from salamuscle.model.morphology import Robot
 
 LEFT, RIGHT = 0, 1
 BURST_AMPLITUDE = 0.8  # thesis 2.3: leaves room to raise activation with frequency

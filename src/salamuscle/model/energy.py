@@ -1,7 +1,7 @@
 """Metabolic energy rate of a Hill muscle: Umberger 2003, Umberger 2010 and Bhargava 2004.
 
 Every rate is in W for one muscle. The contraction velocity ``v`` is in m/s, positive
-when shortening, as in `salamuscle.muscle` (the published models use the opposite sign;
+when shortening, as in `salamuscle.model.muscle` (the published models use the opposite sign;
 the conversion is done here once). The equations follow the published models as
 OpenSim implements them (Umberger2010MuscleMetabolicsProbe, Bhargava2004MuscleMetabolicsProbe):
 
@@ -27,9 +27,9 @@ import numpy as np
 from numba import njit
 from numpy.typing import ArrayLike
 
-from salamuscle import validation
-from salamuscle.errors import InputError
-from salamuscle.muscle import V_MAX_PER_L_OPT, W_ANIMAL, force_length_kernel
+from salamuscle.base import validation
+from salamuscle.base.errors import InputError
+from salamuscle.model.muscle import V_MAX_PER_L_OPT, W_ANIMAL, force_length_kernel
 
 SPECIFIC_TENSION = 0.25e6  # N/m^2
 MUSCLE_DENSITY = 1059.7  # kg/m^3

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from salamuscle import reference, tomlfile
-from salamuscle.errors import InputError
+from salamuscle import reference
+from salamuscle.base import tomlfile
+from salamuscle.base.errors import InputError
 
 MODULE_LENGTH = 0.095
 MODULE_HEIGHT = 0.056
