@@ -467,10 +467,10 @@ def simulate(
             energy_model,
             clamp_energy,
             moment_arm,
-            tendons,
-            types,
         ),
         fset=_float_settings(dt, w, amplitude, frequency, wave_frequency, table_t0),
+        tendons=bool(tendons),
+        types=bool(types),
     )
     out = call.run(q0, v0, a0, torque_in, n_steps, record_every, record_muscles)
     # A set that blew up went on from rest and may have blown up again: its extremes mean
@@ -520,7 +520,9 @@ def simulate(
 class EngineCall:
     """Everything one `engine.rollout` takes but the state and the record's length: the
     packed robot, parameters, stimulation, wave and settings. `simulate` makes one and runs
-    it once; `salamuscle.Plant` makes one and runs it step after step."""
+    it once; `salamuscle.Plant` makes one and runs it step after step. ``tendons`` and
+    ``types`` (fibre types) choose the compiled rollout: one per pair, so that a feature
+    that is off costs nothing."""
 
     links: np.ndarray
     joints: np.ndarray
@@ -533,6 +535,8 @@ class EngineCall:
     gains: np.ndarray
     iset: np.ndarray
     fset: np.ndarray
+    tendons: bool = False
+    types: bool = False
 
     def run(
         self,
@@ -578,7 +582,7 @@ class EngineCall:
         iset = self.iset.copy()
         iset[batch.I_N_STEPS] = n_steps
         iset[batch.I_RECORD_EVERY] = record_every
-        engine.rollout(
+        engine.specialised_rollout(self.tendons, self.types)(
             self.links,
             self.joints,
             self.muscles,
@@ -623,8 +627,6 @@ def _int_settings(
     energy_model,
     clamp_energy,
     moment_arm,
-    tendons=False,
-    types=False,
 ) -> np.ndarray:
     iset = np.zeros(batch.I_COUNT, dtype=np.int64)
     iset[batch.I_MODE] = MODES[mode]
@@ -635,8 +637,6 @@ def _int_settings(
     iset[batch.I_ENERGY_MODEL] = -1 if energy_model is None else MODELS[energy_model]
     iset[batch.I_CLAMP] = bool(clamp_energy)
     iset[batch.I_CONSISTENT_ARM] = moment_arm == "consistent"
-    iset[batch.I_TENDONS] = bool(tendons)
-    iset[batch.I_FIBRE_TYPES] = bool(types)
     return iset
 
 

@@ -9,6 +9,7 @@ from salamuscle.engine.batch import (
     STIM_BURSTS,
     STIM_TABLE,
     rollout,
+    specialised_rollout,
 )
 from salamuscle.engine.dynamics import (
     BLOCK,
@@ -35,4 +36,5 @@ __all__ = [
     "energy_momentum",
     "generalized_accelerations",
     "rollout",
+    "specialised_rollout",
 ]

@@ -130,7 +130,8 @@ MUSCLE_F_MAX, MUSCLE_L_OPT, MUSCLE_R, MUSCLE_TISSUE_K, MUSCLE_TISSUE_C = range(5
 MUSCLE_TENDON_RATIO, MUSCLE_FAST_FRACTION = 5, 6
 MUSCLE_COLUMNS = 7
 # Integer and float settings travel in two small arrays (indices below) to keep the
-# compiled signature short.
+# compiled signature short. The features that cost in the lanes (tendons, fibre types) are
+# not among them: they are `rollout`'s own arguments, fixed when it is compiled.
 (
     I_MODE,
     I_STIM,
@@ -142,10 +143,8 @@ MUSCLE_COLUMNS = 7
     I_N_STEPS,
     I_RECORD_EVERY,
     I_CONSISTENT_ARM,
-    I_TENDONS,
-    I_FIBRE_TYPES,
-) = range(12)
-I_COUNT = 12
+) = range(10)
+I_COUNT = 10
 (
     F_DT,
     F_W,
@@ -447,7 +446,7 @@ def _extrapolate_rows(arena, lane, first, stop, half, full, dst):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
+def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types):
     """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
     stopped being finite are marked and restarted from rest."""
     if integrator == INTEGRATOR_BDF2:
@@ -488,11 +487,13 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec):
         _extrapolate_rows(arena, lane, 1, nj + 1, THETA + END, THETA + NEW, THETA + START)
         _extrapolate_rows(arena, lane, 1, nj + 1, THETAD + END, THETAD + NEW, THETAD + START)
         _copy_rows(arena, 1, na + 1, ACT + 2 * END, ACT + 2 * START, 2)
-        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
+        if types:
+            _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
     else:
         _copy_state(arena, nj, NEW, START)
         _copy_rows(arena, 1, na + 1, ACT + 2 * NEW, ACT + 2 * START, 2)
-        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * NEW, ACT_FAST + 2 * START, 2)
+        if types:
+            _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * NEW, ACT_FAST + 2 * START, 2)
     for b in range(LANES):
         x = arena[at(0, BASE + 3 * START) + b]
         y = arena[at(0, BASE + 3 * START + 1) + b]
@@ -605,10 +606,11 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs, types):
             for j in range(out_act.shape[2]):
                 for s in range(2):
                     out_stim[p, rec, j, s] = arena[at(j + 1, STIM + s) + b]
-                    slow = arena[at(j + 1, ACT_USED + s) + b]
-                    fast = arena[at(j + 1, FAST_FRACTION) + b]
-                    mix = (1.0 - fast) * slow + fast * arena[at(j + 1, ACT_FAST_USED + s) + b]
-                    out_act[p, rec, j, s] = mix if types else slow
+                    act = arena[at(j + 1, ACT_USED + s) + b]
+                    if types:  # the populations' activations, weighted by their shares
+                        fast = arena[at(j + 1, FAST_FRACTION) + b]
+                        act = (1.0 - fast) * act + fast * arena[at(j + 1, ACT_FAST_USED + s) + b]
+                    out_act[p, rec, j, s] = act
                     out_len[p, rec, j, s] = arena[at(j + 1, LENGTH + s) + b]
                     out_vel[p, rec, j, s] = arena[at(j + 1, VELOCITY + s) + b]
                     out_force[p, rec, j, s] = arena[at(j + 1, FORCE + s) + b]
@@ -753,6 +755,8 @@ def rollout(
     out_stop_time,
     out_angle_range,
     out_ok,
+    tendons,
+    types,
 ):
     """Simulate ``P = muscles.shape[0]`` particles for ``iset[I_N_STEPS]`` steps, `BLOCK`
     particles at a time in SIMD lanes, blocks in parallel.
@@ -763,6 +767,11 @@ def rollout(
     beyond its stop (s) and ``out_angle_range`` (P, n_joints, 2) its smallest and largest
     angle (rad). ``out_ok[p]`` is False when particle p's state stopped being finite (its
     later records are NaN).
+
+    ``tendons`` (muscle-tendon units, `salamuscle.model.tendon`) and ``types`` (slow and
+    fast fibres, `salamuscle.model.fibres`) are meant as compile-time constants: call the
+    compiled variant `specialised_rollout` gives for them, in which the branches of the
+    features that are off are pruned, so that an option that is off costs nothing.
     """
     n_particles = muscles.shape[0]
     n_links = links.shape[0]
@@ -779,8 +788,6 @@ def rollout(
     energy_model = iset[I_ENERGY_MODEL]
     clamp = iset[I_CLAMP] != 0
     consistent = iset[I_CONSISTENT_ARM] != 0
-    tendons = iset[I_TENDONS] != 0
-    types = iset[I_FIBRE_TYPES] != 0
     w = fset[F_W]
     v_rel = fset[F_V_REL]
     two_pi_f = 2.0 * math.pi * fset[F_WAVE_FREQUENCY]
@@ -857,7 +864,8 @@ def rollout(
                     if tendons:
                         _fibres_evaluated(arena, na, START, START)
                     _copy_rows(arena, 1, na + 1, ACT + 2 * START, ACT_EVAL, 2)
-                    _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * START, ACT_FAST_EVAL, 2)
+                    if types:
+                        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * START, ACT_FAST_EVAL, 2)
                     if mode == MODE_MUSCLE:  # the stimulation recorded is that at t_k
                         stimulate(arena, lane, na, stimulation, k * dt)
                     _forces(
@@ -910,12 +918,14 @@ def rollout(
                 # Stimulation and activation (exact update, the stimulation held over the
                 # activation's step).
                 _copy_rows(arena, 1, na + 1, ACT + 2 * src_act, ACT_EVAL, 2)
-                _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * src_act, ACT_FAST_EVAL, 2)
+                if types:
+                    _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * src_act, ACT_FAST_EVAL, 2)
                 if mode == MODE_MUSCLE:
                     stimulate(arena, lane, na, stimulation, t_stim)
                     activate(arena, na, euler_activation, stages[stage, S_H_ACT] * dt, types)
                 _copy_rows(arena, 1, na + 1, ACT_EVAL, ACT + 2 * dst, 2)
-                _copy_rows(arena, 1, na + 1, ACT_FAST_EVAL, ACT_FAST + 2 * dst, 2)
+                if types:
+                    _copy_rows(arena, 1, na + 1, ACT_FAST_EVAL, ACT_FAST + 2 * dst, 2)
                 needs_rates = energy_h > 0.0 or stages[stage, S_RECORD] != 0.0
                 _forces(
                     mode,
@@ -962,7 +972,7 @@ def rollout(
                     _update_fibres(arena, lane, joints, na, dst, w, v_rel, types)
             if k == n_steps:
                 break
-            _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec)
+            _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types)
             _watch_limits(arena, joints, nj, dt)
         for b in range(BLOCK):
             p = p_first + b
@@ -985,3 +995,93 @@ def rollout(
                 out_theta[p, kk, :] = np.nan
                 out_thetad[p, kk, :] = np.nan
                 out_points[p, kk] = np.nan
+
+
+def _variant(tendons: bool, types: bool):
+    # The flags are the variant's closure constants: numba types them as literals in the
+    # call below, so `rollout` and everything it calls compile once per pair, with the
+    # branches of the features that are off pruned; the cache keeps each pair apart.
+    @njit(cache=True, error_model=ERROR_MODEL)
+    def rollout_variant(
+        links,
+        joints,
+        muscles,
+        time_lag,
+        wave_in,
+        torque_in,
+        onsets,
+        duty,
+        table,
+        gains,
+        q0,
+        v0,
+        a0,
+        iset,
+        fset,
+        out_base,
+        out_base_vel,
+        out_theta,
+        out_thetad,
+        out_points,
+        out_stim,
+        out_act,
+        out_len,
+        out_vel,
+        out_force,
+        out_torque,
+        out_energy_rate,
+        out_energy,
+        out_stop_time,
+        out_angle_range,
+        out_ok,
+    ):
+        rollout(
+            links,
+            joints,
+            muscles,
+            time_lag,
+            wave_in,
+            torque_in,
+            onsets,
+            duty,
+            table,
+            gains,
+            q0,
+            v0,
+            a0,
+            iset,
+            fset,
+            out_base,
+            out_base_vel,
+            out_theta,
+            out_thetad,
+            out_points,
+            out_stim,
+            out_act,
+            out_len,
+            out_vel,
+            out_force,
+            out_torque,
+            out_energy_rate,
+            out_energy,
+            out_stop_time,
+            out_angle_range,
+            out_ok,
+            tendons,
+            types,
+        )
+
+    return rollout_variant
+
+
+_VARIANTS = {
+    (tendons, types): _variant(tendons, types)
+    for tendons in (False, True)
+    for types in (False, True)
+}
+
+
+def specialised_rollout(tendons: bool, types: bool):
+    """The `rollout` compiled for muscle-tendon units (``tendons``) and slow and fast fibres
+    (``types``) on or off: same arguments as `rollout` but these two."""
+    return _VARIANTS[bool(tendons), bool(types)]

@@ -227,10 +227,11 @@ def joint_torques(
                 a_right = arena[at(r_, ACT_EVAL + 1) + b]
                 arena[at(r_, ACT_USED) + b] = a_left
                 arena[at(r_, ACT_USED + 1) + b] = a_right
-                fast_left = arena[at(r_, ACT_FAST_EVAL) + b]
-                fast_right = arena[at(r_, ACT_FAST_EVAL + 1) + b]
-                arena[at(r_, ACT_FAST_USED) + b] = fast_left
-                arena[at(r_, ACT_FAST_USED + 1) + b] = fast_right
+                fast_left = arena[at(r_, ACT_FAST_EVAL) + b] if types else 0.0
+                fast_right = arena[at(r_, ACT_FAST_EVAL + 1) + b] if types else 0.0
+                if types:
+                    arena[at(r_, ACT_FAST_USED) + b] = fast_left
+                    arena[at(r_, ACT_FAST_USED + 1) + b] = fast_right
                 fast = arena[at(r_, FAST_FRACTION) + b]
                 f_max = arena[at(r_, F_MAX) + b]
                 l_opt = arena[at(r_, L_OPT) + b]
@@ -298,8 +299,8 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
             slack = arena[at(r_, TENDON_SLACK) + b]
             a_left = arena[at(r_, ACT_EVAL) + b]
             a_right = arena[at(r_, ACT_EVAL + 1) + b]
-            fast_left = arena[at(r_, ACT_FAST_EVAL) + b]
-            fast_right = arena[at(r_, ACT_FAST_EVAL + 1) + b]
+            fast_left = arena[at(r_, ACT_FAST_EVAL) + b] if types else 0.0
+            fast_right = arena[at(r_, ACT_FAST_EVAL + 1) + b] if types else 0.0
             fast = arena[at(r_, FAST_FRACTION) + b]
             sl, fl_ce, pl, kl, cl, al, bl = unit_side_kernel(
                 types,
@@ -342,8 +343,9 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
             arena[at(r_, VELOCITY + 1) + b] = -v_mtu if rigid else arena[at(r_, FIBRE_V_EV + 1) + b]
             arena[at(r_, ACT_USED) + b] = a_left
             arena[at(r_, ACT_USED + 1) + b] = a_right
-            arena[at(r_, ACT_FAST_USED) + b] = fast_left
-            arena[at(r_, ACT_FAST_USED + 1) + b] = fast_right
+            if types:
+                arena[at(r_, ACT_FAST_USED) + b] = fast_left
+                arena[at(r_, ACT_FAST_USED + 1) + b] = fast_right
             arena[at(r_, F_ACTIVE) + b] = fl_ce
             arena[at(r_, F_ACTIVE + 1) + b] = fr_ce
             arena[at(r_, FORCE) + b] = sl
