@@ -490,3 +490,69 @@ def test_fit_takes_the_water_and_the_moment_arm_to_its_objective_and_store(tmp_p
         assert refused.returncode == 2 and message in refused.stderr
         assert len(refused.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "other.sqlite").exists()
+
+
+def test_a_fit_whose_every_set_blows_up_stops_with_one_sentence(tmp_path):
+    """realistic-30's light links are not stable at the Euler 4 ms search step: the run is
+    refused at its first iteration instead of ending 'done' with fitness 0."""
+    store = tmp_path / "runs.sqlite"
+    refused = run(
+        "fit", "--robot", "realistic-30", "--population", "4", "--iterations", "2",
+        "--duration", "3", "--transient", "1", "--store", store, "--name", "r30",
+    )  # fmt: skip
+    assert refused.returncode == 2, refused.stdout
+    assert "all of the 4 sets of iteration 1 stopped being finite" in refused.stderr
+    assert "4 ms with euler" in refused.stderr and "Traceback" not in refused.stderr
+    with RunStore(store) as runs:
+        record = runs.run("r30")
+    assert record.status == "stopped" and record.iterations == 0
+
+
+class _Blowing:
+    """An executor whose swarms have the given share of non-finite sets: the loop's own
+    reaction, whatever the engine does."""
+
+    def __init__(self, blown_per_iteration):
+        self.blown = list(blown_per_iteration)
+
+    def evaluate(self, objective, unit):
+        from salamuscle.fitting.objective import Evaluation
+
+        n = unit.shape[0]
+        error = np.linspace(0.2, 0.4, n)
+        error[: self.blown.pop(0)] = np.inf
+        fitness = np.where(np.isfinite(error), 1.0 / error, 0.0)
+        nj = objective.robot.n_joints
+        return Evaluation(
+            fitness, error, np.ones(n), np.full(n, np.nan), np.zeros((n, nj)), np.ones((n, nj, 2))
+        )
+
+
+def test_the_first_iteration_mostly_blown_up_warns_once(tmp_path):
+    from salamuscle.fitting.run import UnstableSwarmWarning
+
+    config = FitConfig(population=4, iterations=4, duration=3.0, transient=1.0)
+    with RunStore(tmp_path / "s.sqlite") as store, pytest.warns(UnstableSwarmWarning) as seen:
+        result = run_fit(config, store, "r", executor=_Blowing([2, 3, 3, 1]))
+    assert result.status == "done"
+    assert len(seen) == 1  # half blown up (2 of 4) is not most; 3 of 4 is, and it warns once
+    assert "3 of the 4 sets of iteration 2 stopped being finite" in str(seen[0].message)
+    with RunStore(tmp_path / "t.sqlite") as store:
+        with pytest.raises(InputError, match="all of the 4 sets of iteration 3"):
+            run_fit(config, store, "r", executor=_Blowing([0, 1, 4]))
+        record = store.run("r")
+        assert record.status == "stopped" and record.iterations == 2
+
+
+def test_the_command_line_prints_a_swarm_warning_as_one_line(capsys):
+    import warnings
+
+    from salamuscle.cli.fitting import _fit_progress
+    from salamuscle.fitting.run import UnstableSwarmWarning
+
+    with _fit_progress():
+        message = "3 of the 4 sets of iteration 2 stopped being finite."
+        warnings.warn(message, UnstableSwarmWarning, stacklevel=1)
+    out = capsys.readouterr()
+    lines = [line for line in (out.out + out.err).splitlines() if "stopped being finite" in line]
+    assert lines == ["warning: 3 of the 4 sets of iteration 2 stopped being finite."]

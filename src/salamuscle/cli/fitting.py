@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import contextlib
 import signal
+import warnings
 from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from salamuscle import analysis
@@ -64,7 +67,10 @@ def _executor(scheduler: str | None):
     return DaskExecutor(scheduler) if scheduler else LocalExecutor()
 
 
+@contextlib.contextmanager
 def _fit_progress():
+    """The fits' progress bar; while it shows, a fit's `UnstableSwarmWarning` is printed
+    above it as one line."""
     from rich.progress import (
         BarColumn,
         MofNCompleteColumn,
@@ -73,14 +79,25 @@ def _fit_progress():
         TimeRemainingColumn,
     )
 
-    return Progress(
-        TextColumn("{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn("best fitness {task.fields[best]}"),
-        TimeRemainingColumn(),
-        console=console,
-    )
+    from salamuscle.fitting.run import UnstableSwarmWarning
+
+    def show(message, category, *args, **kwargs) -> None:
+        console.print(f"[bold yellow]warning:[/] {escape(str(message))}", highlight=False)
+
+    with (
+        Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("best fitness {task.fields[best]}"),
+            TimeRemainingColumn(),
+            console=console,
+        ) as bar,
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("always", UnstableSwarmWarning)
+        warnings.showwarning = show
+        yield bar
 
 
 def _fit_loop(bar, label: str, total: int, done: int):

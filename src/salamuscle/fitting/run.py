@@ -9,6 +9,7 @@ the optimisers' state includes their random generators, and the engine is determ
 from __future__ import annotations
 
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -154,6 +155,27 @@ class FitConfig:
         )
 
 
+class UnstableSwarmWarning(UserWarning):
+    """Most of an iteration's sets stopped being finite: the search step is too coarse for
+    the robot, and the fit learns little."""
+
+
+def swarm_failure(evaluation, iteration: int, config: FitConfig) -> str | None:
+    """What to say of an iteration whose sets stopped being finite (error inf) in most of
+    the swarm, None where most stayed finite. ``iteration`` is 1-based."""
+    blown = int(np.count_nonzero(~np.isfinite(evaluation.error)))
+    size = evaluation.error.size
+    if 2 * blown <= size:
+        return None
+    return (
+        f"{'all' if blown == size else blown} of the {size} sets of iteration {iteration} "
+        f"stopped being finite: robot {config.robot!r}{'' if config.tail else ' without tail'} "
+        f"does not swim stably at the search step of {config.dt * 1e3:g} ms with "
+        f"{config.integrator}; a smaller --dt or --integrator bdf2 may (docs/fitting.md, "
+        "'A fit that cannot swim')"
+    )
+
+
 @dataclass(frozen=True)
 class IterationReport:
     """What the loop tells its progress callback after each iteration."""
@@ -205,7 +227,11 @@ def run_fit(
 ) -> FitResult:
     """Run (or, with ``resume``, continue) the run ``name`` in ``store``. A resumed run
     takes its stored configuration (``config`` is ignored). ``should_stop`` is asked after
-    each stored iteration; when it says yes the run is marked stopped and returns."""
+    each stored iteration; when it says yes the run is marked stopped and returns.
+
+    The first iteration in which most of the swarm stops being finite gives an
+    `UnstableSwarmWarning`; one in which every set does is an InputError, after the run
+    is marked stopped with the iterations before it kept (`swarm_failure`)."""
     executor = LocalExecutor() if executor is None else executor
     if resume:
         record = store.run(name)
@@ -232,10 +258,21 @@ def run_fit(
             store.create_run(name, config.to_dict(), __version__, config.seed)
     store.set_status(name, "running")
     best_evaluation = store.run(name).best_evaluation if resume else None
+    warned = False
     for iteration in range(start, config.iterations):
         began = time.perf_counter()
         unit = optimizer.ask()
         evaluation = executor.evaluate(objective, unit)
+        failure = swarm_failure(evaluation, iteration + 1, config)
+        if failure is not None and not np.isfinite(evaluation.error).any():
+            store.set_status(name, "stopped")
+            raise InputError(
+                f"run {name!r} stopped: {failure}; the store keeps its {iteration} finished "
+                "iterations."
+            )
+        if failure is not None and not warned:
+            warnings.warn(failure + ".", UnstableSwarmWarning, stacklevel=2)
+            warned = True
         optimizer.tell(unit, -evaluation.fitness)
         leader = int(np.argmax(evaluation.fitness))
         if -evaluation.fitness[leader] == optimizer.best_cost:  # the best is of this swarm
