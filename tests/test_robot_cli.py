@@ -110,13 +110,13 @@ def test_a_run_on_a_bus_through_python_can(tmp_path):
     assert kinds == {"position_request", "torque_command"}
 
 
-def _dup_config(tmp_path):
-    path = tmp_path / "dup.toml"
+def _config_file(tmp_path, module_ids=(1, 2, 3, 3, 5, 6, 7, 8), torque_counts=1000.0):
+    path = tmp_path / "robot.toml"
     path.write_text(
         '[bus]\ninterface = "virtual"\nchannel = "salamuscle"\nbitrate = 1000000\n'
         '[protocol]\ndbc = "builtin"\nbroadcast = 31\nangle_counts_per_rad = 10430.0\n'
-        "speed_counts_per_rad_s = 1000.0\ntorque_counts_per_nm = 1000.0\n"
-        "[robot]\nmodule_ids = [1, 2, 3, 3, 5, 6, 7, 8]\n"
+        f"speed_counts_per_rad_s = 1000.0\ntorque_counts_per_nm = {torque_counts}\n"
+        f"[robot]\nmodule_ids = {list(module_ids)}\n"
     )
     return path
 
@@ -146,13 +146,25 @@ def _dbc_without_replies(tmp_path):
         (["--period", "0"], "period must be > 0"),
         ("dup", "twice"),
         ("dbc", "PositionReply"),
+        ("seven", "the configuration names 7 modules, the robot has 8 actuated joints"),
+        ("scale", "torque_counts_per_nm = 30000 lets a TorqueCommand carry at most 1.092 N*m"),
     ],
 )
-def test_bad_input_is_refused_before_anything_is_sent(tmp_path, args, message):
-    if args == "dup":
-        args = ["--config", _dup_config(tmp_path)]
+def test_bad_input_is_refused_before_anything_is_sent(tmp_path, args, message, monkeypatch):
+    configs = {
+        "dup": {},
+        "seven": {"module_ids": range(1, 8)},
+        "scale": {"module_ids": range(1, 9), "torque_counts": 30000.0},
+    }
+    if isinstance(args, str) and args in configs:
+        args = ["--config", _config_file(tmp_path, **configs[args])]
     elif args == "dbc":
         args = ["--dbc", _dbc_without_replies(tmp_path)]
+
+    def no_bus(config):
+        raise AssertionError("the bus was opened before the input was checked")
+
+    monkeypatch.setattr("salamuscle.robot.session.open_bus", no_bus)
     listener = can.Bus(interface="virtual", channel="salamuscle")  # the default channel
     try:
         done = cli("robot", "run", *args, "--log", tmp_path / "log.csv")
@@ -164,3 +176,23 @@ def test_bad_input_is_refused_before_anything_is_sent(tmp_path, args, message):
     assert len(done.stderr.strip().splitlines()) == 1 and "Traceback" not in done.stderr
     assert heard is None
     assert not (tmp_path / "log.csv").exists()
+
+
+def test_a_watchdog_stop_and_unacknowledged_zeros_exit_with_their_own_status(tmp_path):
+    """Three modules die at 1 s: the watchdog stops the run (3), and the dead modules
+    acknowledge no zero (4, which wins: they may still hold a torque)."""
+    from salamuscle.cli.robot import EXIT_UNCONFIRMED_ZERO, EXIT_WATCHDOG, _exit_status
+    from salamuscle.robot.controller import RunSummary
+
+    done = cli(
+        "robot", "emulate", "--duration", "3", "--dead-module", "2@1", "--dead-module", "4@1",
+        "--dead-module", "6@1", "--no-animation", "--out", tmp_path / "out",
+    )  # fmt: skip
+    assert done.returncode == EXIT_UNCONFIRMED_ZERO == 4, done.stdout + done.stderr
+    assert "run stopped: 3 modules (joints 2, 4, 6) silent" in done.stdout
+    assert "modules 2, 4, 6 did not acknowledge their zero torque" in done.stderr
+    assert "module 2 (joint 2) silent at 1.0" in done.stdout
+    watchdog = RunSummary(130, "3 modules (joints 2, 4, 6) silent ...", [], {}, None)
+    assert _exit_status(watchdog) == EXIT_WATCHDOG == 3
+    assert _exit_status(RunSummary(1250, None, [], {}, None)) == 0
+    assert _exit_status(RunSummary(12, "stopped", [], {}, None)) == 0

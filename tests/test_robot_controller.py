@@ -59,8 +59,9 @@ def test_the_loop_time_ladder_of_the_thesis_comes_out():
 
 
 class _Replies:
-    """A link whose modules answer every broadcast at once with the given angles, and
-    which keeps every frame the head sends."""
+    """A link whose modules answer every broadcast at once with the given angles and
+    acknowledge every torque command that asks for it, and which keeps every frame the
+    head sends."""
 
     def __init__(self, angles):
         self.codec = Codec(CONFIG)
@@ -78,6 +79,8 @@ class _Replies:
         if frame.kind == "position_request":
             for j, ident in enumerate(CONFIG.module_ids):
                 self.inbox.append(self.codec.position_reply(ident, self.angles[j]))
+        if frame.kind == "torque_command" and frame.ack:
+            self.inbox.append(self.codec.torque_ack(frame.module))
 
     def recv(self, deadline):
         if self.inbox:
@@ -94,6 +97,63 @@ class _Replies:
     def torques(self):
         frames = [self.codec.decode(m) for m in self.sent]
         return [f.value for f in frames if f.kind == "torque_command"]
+
+    def last_torques(self):
+        """{module: the value of the last torque command it was sent}."""
+        frames = [self.codec.decode(m) for m in self.sent]
+        return {f.module: f.value for f in frames if f.kind == "torque_command"}
+
+
+class _FaultyBus(_Replies):
+    """`_Replies` whose sends number ``failing`` (1-based) raise the error socketcan gives
+    for a full transmit queue, and whose modules in ``deaf`` take no zero torque (and so
+    acknowledge none) the first ``deaf[module]`` times they are sent one."""
+
+    def __init__(self, angles, failing=(), deaf=None):
+        super().__init__(angles)
+        self.failing, self.deaf, self.tries = set(failing), dict(deaf or {}), 0
+
+    def send(self, message):
+        self.tries += 1
+        if self.tries in self.failing:
+            raise can.CanOperationError("Failed to transmit: No buffer space available [Errno 105]")
+        frame = self.codec.decode(message)
+        if frame.kind == "torque_command" and frame.value == 0.0 and self.deaf.get(frame.module):
+            self.deaf[frame.module] -= 1
+            self.sent.append(message)  # sent, then lost: no torque change, no acknowledge
+            return
+        super().send(message)
+
+
+def _three_cycles(link):
+    drive = Drive(ROBOT, "muscle", MuscleParameters.uniform(8, f_max=80.0), _drive().stimulation)
+    drive.activation[:] = 0.5  # torques that are not zero
+    loop = LoopSettings(period_s=0.01, duration_s=0.03)
+    return Controller(link, link.codec, drive, loop, CycleLog(8, 0.01)).run()
+
+
+def test_every_module_gets_its_zero_through_bus_errors():
+    """Three cycles are 27 sends; sends 30 and 31 (module 3's exit zero, twice) fail as a
+    full socketcan queue does: the zero is sent again, and every module gets its own."""
+    link = _FaultyBus([0.3] * 8, failing=(30, 31))
+    summary = _three_cycles(link)
+    assert summary.unconfirmed_zeros == ()
+    assert link.last_torques() == dict.fromkeys(CONFIG.module_ids, 0.0)
+
+
+def test_a_lost_zero_is_sent_again_and_an_unacknowledged_one_is_reported():
+    from salamuscle.robot.controller import ZERO_TRIES
+
+    link = _FaultyBus([0.3] * 8, deaf={3: 1, 6: 99})
+    summary = _three_cycles(link)
+    zeros = [
+        f.module
+        for f in map(link.codec.decode, link.sent)
+        if f.kind == "torque_command" and f.value == 0.0 and f.ack
+    ]
+    assert zeros.count(3) == 2 and zeros.count(6) == ZERO_TRIES
+    assert all(zeros.count(m) == 1 for m in (1, 2, 4, 5, 7, 8))
+    assert summary.unconfirmed_zeros == (6,)
 
 
 @settings(max_examples=60, deadline=None)
@@ -145,9 +205,13 @@ def _far_wave():
 
 def test_a_module_that_dies_gets_zero_torque_and_too_many_stop_the_run():
     loop = LoopSettings(period_s=0.008, duration_s=3.0)
-    run = emulate(ROBOT, _drive(), loop, faults=Faults(dead_modules={4: 1.0}))
+    heard = []
+    run = emulate(ROBOT, _drive(), loop, faults=Faults(dead_modules={4: 1.0}), notify=heard.append)
     log = run.log
     assert run.summary.stop_reason is None
+    # The operator is told once, when it happens; a dead module acknowledges no zero.
+    assert len(heard) == 1 and heard[0].startswith("module 4 (joint 4) silent at 1.0")
+    assert run.summary.unconfirmed_zeros == (4,)
     after = log["t_start_s"] > 1.0 + 4 * 0.008
     assert log.loc[after, "silent_4"].all() and (log.loc[after, "torque_4"] == 0).all()
     assert not log.loc[after, "silent_3"].any()
@@ -156,6 +220,7 @@ def test_a_module_that_dies_gets_zero_torque_and_too_many_stop_the_run():
     run = emulate(ROBOT, _drive(), loop, faults=faults)
     reason = run.summary.stop_reason
     assert reason is not None and "3 modules (joints 2, 4, 6)" in reason
+    assert run.summary.unconfirmed_zeros == (2, 4, 6)
     last = run.log.iloc[-1]
     assert last["note"] == reason and 1.0 < last["t_start_s"] < 1.1
     assert all(last[f"torque_{j}"] == 0.0 for j in range(1, 9))

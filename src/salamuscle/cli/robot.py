@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
+from rich.markup import escape
 from rich.table import Table
 
 from salamuscle.base.errors import InputError
@@ -134,12 +135,38 @@ def _summary_table(summary, frame) -> Table:
     return table
 
 
+# Exit statuses of `robot run` and `robot emulate` beside 0 (done), 2 (bad input) and 130
+# (Ctrl-C): the watchdog stopped the run; some module never acknowledged its exit zero.
+EXIT_WATCHDOG = 3
+EXIT_UNCONFIRMED_ZERO = 4
+
+
 def _report(summary, frame) -> None:
     console.print(_summary_table(summary, frame))
     for note in summary.warnings:
         console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
     if summary.stop_reason is not None:
         console.print(f"run stopped: {summary.stop_reason}", highlight=False)
+    if summary.unconfirmed_zeros:
+        names = ", ".join(str(m) for m in summary.unconfirmed_zeros)
+        errors.print(
+            f"[bold red]modules {names} did not acknowledge their zero torque[/]: they may "
+            "still hold a torque; check them before touching the robot.",
+            highlight=False,
+        )
+
+
+def _exit_status(summary) -> int:
+    """The command's exit status for a finished run (see `EXIT_WATCHDOG`)."""
+    if summary.unconfirmed_zeros:
+        return EXIT_UNCONFIRMED_ZERO
+    if summary.stop_reason not in (None, "stopped"):
+        return EXIT_WATCHDOG
+    return 0
+
+
+def _notify(line: str) -> None:
+    console.print(f"[bold yellow]{escape(line)}[/]", highlight=False)
 
 
 @robot_app.command("run")
@@ -180,11 +207,13 @@ def robot_run(
     )
     if log is not None and log.suffix not in (".parquet", ".csv"):
         raise InputError(f"--log takes a .parquet or .csv file, got {log.name!r}.")
-    summary = run_robot(bus, drive, loop)
+    summary = run_robot(bus, drive, loop, notify=_notify)
     frame = summary.log.frame()
     _report(summary, frame)
     if log is not None:
         console.print(f"wrote {summary.log.write(log)}")
+    if code := _exit_status(summary):
+        raise typer.Exit(code)
 
 
 @robot_app.command("emulate")
@@ -290,6 +319,7 @@ def robot_emulate(
                 else motor_armature,
                 should_stop=announce,
                 on_start=lambda emulator: holder.update(emulator=emulator),
+                notify=_notify,
             )
     finally:
         if record_frames is not None and "emulator" in holder:
@@ -306,7 +336,7 @@ def robot_emulate(
             f"{setup.transient:g} s transient and one cycle); wrote {log}",
             highlight=False,
         )
-        raise typer.Exit(1)
+        raise typer.Exit(_exit_status(run.summary) or 1)
     result = write_swim(
         setup, run.trajectory, out, overwrite, extra_sections=_loop_section(run, loop, latency)
     )
@@ -315,6 +345,8 @@ def robot_emulate(
     for note in result.result.limit_warnings():
         console.print(f"[bold yellow]warning:[/] {note}", highlight=False)
     console.print(f"wrote {len(result.files)} files into {result.out}/ (report.html)")
+    if code := _exit_status(run.summary):
+        raise typer.Exit(code)
 
 
 def _loop_section(run, loop, latency: str):

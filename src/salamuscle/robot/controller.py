@@ -12,7 +12,13 @@ constant ``velocity_filter_s`` (0: none): encoder noise over a 2 ms difference i
 Writing: a torque command per module, each waiting for its acknowledge when ``ack`` is on,
 with ``torque_pause_s`` between frames (thesis 5.3.5). Zero torques go to every module on
 every way out of `Controller.run`: the end of the run, a stop of the watchdog, Ctrl-C and
-any exception.
+any exception. Each module's zero is tried on its own, whatever happened to the others: a
+send that fails on a bus error is retried for up to ``ZERO_RETRY_S``, and the zero asks
+for an acknowledge and is sent again until acknowledged, ``ZERO_TRIES`` times at most; the
+modules that never acknowledged are named in the run's summary.
+
+`check_setup` refuses, before any bus is opened, a configuration that does not fit the
+robot and the loop.
 """
 
 from __future__ import annotations
@@ -22,6 +28,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
+import can
 import numpy as np
 
 from salamuscle.base import validation
@@ -29,11 +36,42 @@ from salamuscle.base.errors import InputError
 from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
 from salamuscle.robot.codec import Codec
+from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.link import Link
+from salamuscle.robot.protocol import LAYOUTS, signal_range
 from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
 
 READ_MODES = ("broadcast", "poll")
+# The exit zeros: how long one module's zero is retried through bus errors (s), and how
+# often it is sent before its acknowledge is given up on.
+ZERO_RETRY_S = 0.05
+ZERO_TRIES = 3
+# Errors of a send that a later send may not meet: python-can's (socketcan's ENOBUFS is a
+# can.CanOperationError) and the operating system's.
+BUS_ERRORS = (can.CanError, OSError)
+
+
+def check_setup(config: RobotConfig, n_joints: int, settings: LoopSettings) -> None:
+    """Refuse, in one sentence, a configuration whose modules are not one per actuated joint
+    of a robot of ``n_joints``, or whose torque frame cannot carry the loop's torque limit."""
+    if len(config.module_ids) != n_joints:
+        raise InputError(
+            f"the configuration names {len(config.module_ids)} modules, the robot has "
+            f"{n_joints} actuated joints: give one module id per joint."
+        )
+    layout = LAYOUTS["torque_command"]
+    message = config.protocol.database.get_message_by_name(layout.message)
+    low, high = signal_range(message.get_signal_by_name(layout.value))
+    scale = getattr(config.protocol, layout.scale)
+    carried = min(-low, high) / scale
+    limit = float(settings.safety.limits(n_joints).max())
+    if carried < limit:
+        raise InputError(
+            f"{layout.scale} = {scale:g} lets a {layout.message} carry at most "
+            f"{carried:.4g} N*m ({min(-low, high):g} counts), below the torque limit of "
+            f"{limit:g} N*m: lower the scale or the limit."
+        )
 
 
 @dataclass(frozen=True)
@@ -78,29 +116,37 @@ class LoopSettings:
 @dataclass(frozen=True)
 class RunSummary:
     """How a run went: ``cycles`` done, the ``stop_reason`` (None: it ran its duration),
-    ``warnings`` given at its start, frames the codec rejected by reason, and the cycle
-    log (`salamuscle.robot.cyclelog.CycleLog`)."""
+    ``warnings`` given at its start, frames the codec rejected by reason, the cycle log
+    (`salamuscle.robot.cyclelog.CycleLog`), and the modules whose exit zero was never
+    acknowledged (``unconfirmed_zeros``, their ids: they may still hold a torque)."""
 
     cycles: int
     stop_reason: str | None
     warnings: list[str]
     rejected: dict[str, int]
     log: object
+    unconfirmed_zeros: tuple[int, ...] = ()
 
 
 class Controller:
     """The loop of ``settings`` over ``link``, for the modules of ``codec`` (joint j is
     driven by ``codec.module_ids[j]``), computing with ``drive``; every cycle goes into
-    ``log`` (a `CycleLog`)."""
+    ``log`` (a `CycleLog`). ``notify`` is told, in a sentence, when a module falls silent
+    and when it answers again."""
 
-    def __init__(self, link: Link, codec: Codec, drive: Drive, settings: LoopSettings, log) -> None:
+    def __init__(
+        self,
+        link: Link,
+        codec: Codec,
+        drive: Drive,
+        settings: LoopSettings,
+        log,
+        notify: Callable[[str], None] = lambda line: None,
+    ) -> None:
         na = drive.robot.n_joints
-        if len(codec.module_ids) != na:
-            raise InputError(
-                f"the configuration names {len(codec.module_ids)} modules, robot "
-                f"{drive.robot.name!r} has {na} actuated joints."
-            )
+        check_setup(codec.config, na, settings)
         self.link, self.codec, self.drive = link, codec, drive
+        self.notify = notify
         self.settings, self.log = settings, log
         self.limits = settings.safety.limits(na)
         self.index = {ident: j for j, ident in enumerate(codec.module_ids)}
@@ -108,6 +154,7 @@ class Controller:
         self.angle = np.zeros(na)
         self.velocity = np.zeros(na)
         self._seen_at = np.full(na, np.nan)
+        self._silent = np.zeros(na, dtype=bool)
 
     def warnings(self) -> list[str]:
         """What is wrong with the settings but not forbidden: an explicit Euler activation
@@ -140,8 +187,10 @@ class Controller:
                 if reason is not None:
                     break
         finally:
-            self._zero_torques()
-        return RunSummary(cycles, reason, self.warnings(), dict(self.codec.rejected), self.log)
+            unconfirmed = self._zero_torques()
+        return RunSummary(
+            cycles, reason, self.warnings(), dict(self.codec.rejected), self.log, unconfirmed
+        )
 
     def _cycle(self, k: int, start: float) -> str | None:
         s, link = self.settings, self.link
@@ -151,6 +200,7 @@ class Controller:
         began = time.perf_counter()
         out = self.drive.step(t0 - start, s.period_s, self.angle, self.velocity)
         silent, stop = self.watchdog.update(answered)
+        self._tell_silence(silent, t0 - start, k)
         torque = np.where(silent, 0.0, out.torque)
         torque, guarded = guard_angles(torque, self.angle, s.safety.angle_guard)
         torque, clamped = clamp_torques(torque, self.limits)
@@ -180,6 +230,21 @@ class Controller:
             return stop
         link.sleep_until(t0 + s.period_s)
         return None
+
+    def _tell_silence(self, silent: np.ndarray, t: float, k: int) -> None:
+        """Notify the modules that have just fallen silent or answer again."""
+        for j in np.flatnonzero(silent != self._silent):
+            ident = self.codec.module_ids[j]
+            if silent[j]:
+                self.notify(
+                    f"module {ident} (joint {j + 1}) silent at {t:.3f} s (cycle {k}): "
+                    f"{self.watchdog.silent_for[j]} cycles without an answer, zero torque"
+                )
+            else:
+                self.notify(
+                    f"module {ident} (joint {j + 1}) answers again at {t:.3f} s (cycle {k})"
+                )
+        self._silent = silent.copy()
 
     def _read(self) -> np.ndarray:
         """Ask for the angles (and, polling with ``read_speed_torque``, speeds and torques);
@@ -243,20 +308,55 @@ class Controller:
             if s.torque_pause_s > 0:
                 link.sleep_until(link.now() + s.torque_pause_s)
 
-    def _await_ack(self, ident: int, deadline: float) -> None:
+    def _await_ack(self, ident: int, deadline: float) -> bool:
+        """Wait for module ``ident``'s acknowledge until ``deadline``; whether it came."""
         while (message := self.link.recv(deadline)) is not None:
             frame = self.codec.decode(message)
             if frame is not None and frame.kind == "torque_ack" and frame.module == ident:
-                return
+                return True
             if frame is not None and frame.kind == "position_reply":
                 j = self.index.get(frame.module)
                 if j is not None:  # a late angle: keep it
                     self._take_angle(j, frame.value, self.link.now())
+        return False
 
-    def _zero_torques(self) -> None:
-        """Zero torque to every module, without waiting for acknowledges, paused as usual."""
-        link, codec = self.link, self.codec
-        for ident in codec.module_ids:
-            link.send(codec.torque_command(ident, 0.0, False))
-            if self.settings.torque_pause_s > 0:
-                link.sleep_until(link.now() + self.settings.torque_pause_s)
+    def _zero_torques(self) -> tuple[int, ...]:
+        """Zero torque to every module, each on its own (module docstring); the ids of the
+        modules whose zero was never acknowledged. A Ctrl-C meanwhile stops nothing: it is
+        raised once every module has been tried."""
+        unconfirmed, interrupted = [], None
+        for ident in self.codec.module_ids:
+            try:
+                confirmed = self._zero_one(ident)
+            except KeyboardInterrupt as exc:
+                interrupted, confirmed = exc, False
+            except Exception:  # a codec or link fault of this module's frame: try the next
+                confirmed = False
+            if not confirmed:
+                unconfirmed.append(ident)
+        if interrupted is not None:
+            raise interrupted
+        return tuple(unconfirmed)
+
+    def _zero_one(self, ident: int) -> bool:
+        link, s = self.link, self.settings
+        zero = self.codec.torque_command(ident, 0.0, True)
+        for _ in range(ZERO_TRIES):
+            if not self._send_through_errors(zero, link.now() + ZERO_RETRY_S):
+                return False
+            if self._await_ack(ident, link.now() + s.ack_timeout_s):
+                if s.torque_pause_s > 0:
+                    link.sleep_until(link.now() + s.torque_pause_s)
+                return True
+        return False
+
+    def _send_through_errors(self, message: can.Message, deadline: float) -> bool:
+        """Send ``message``, again after each bus error until ``deadline``; whether it went."""
+        while True:
+            try:
+                self.link.send(message)
+                return True
+            except BUS_ERRORS:
+                if self.link.now() >= deadline:
+                    return False
+                self.link.sleep_until(min(deadline, self.link.now() + 1e-3))

@@ -22,7 +22,7 @@ from salamuscle.model.water import Water
 from salamuscle.robot import defaults
 from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
-from salamuscle.robot.controller import Controller, LoopSettings, RunSummary
+from salamuscle.robot.controller import Controller, LoopSettings, RunSummary, check_setup
 from salamuscle.robot.cyclelog import SIDES, CycleLog
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
@@ -63,12 +63,17 @@ def run_robot(
     drive: Drive,
     loop: LoopSettings,
     should_stop: Callable[[], bool] = lambda: False,
+    notify: Callable[[str], None] = lambda line: None,
 ) -> RunSummary:
-    """Run the loop on the real bus of ``config`` in real time."""
+    """Run the loop on the real bus of ``config`` in real time; the configuration is checked
+    against the robot and the loop before the bus is opened (`check_setup`). ``notify``
+    hears of modules falling silent and answering again."""
+    check_setup(config, drive.robot.n_joints, loop)
     bus = open_bus(config)
     try:
         log = CycleLog(drive.robot.n_joints, loop.period_s)
-        return Controller(RealTimeLink(bus), Codec(config), drive, loop, log).run(should_stop)
+        controller = Controller(RealTimeLink(bus), Codec(config), drive, loop, log, notify)
+        return controller.run(should_stop)
     finally:
         bus.shutdown()
 
@@ -98,14 +103,17 @@ def emulate(
     plant_dt: float = 1e-3,
     should_stop: Callable[[], bool] = lambda: False,
     on_start: Callable[[EmulatedRobot], None] = lambda emulator: None,
+    notify: Callable[[str], None] = lambda line: None,
 ) -> EmulatedRun:
     """Run ``drive`` with ``loop`` against ``robot`` emulated behind a python-can virtual
     bus (the interface of ``config`` is not used; its protocol and bit rate are), on the
     ``"simulated"`` clock (deterministic) or the ``"real"`` one (a thread keeps the
-    emulator up with the wall clock). ``on_start`` is called once the emulator runs."""
+    emulator up with the wall clock). ``on_start`` is called once the emulator runs;
+    ``notify`` as in `run_robot`."""
     if clock not in CLOCKS:
         raise InputError(f"clock must be 'simulated' or 'real', got {clock!r}.")
     config = RobotConfig.default() if config is None else config
+    check_setup(config, robot.n_joints, loop)
     timing = Timing() if timing is None else timing
     if clock == "real":
         # Two cycles on the simulated clock first, so that whatever the run compiles is
@@ -148,7 +156,8 @@ def emulate(
         on_start(emulator)
         log = CycleLog(robot.n_joints, loop.period_s)
         try:
-            summary = Controller(link, Codec(config), drive, loop, log).run(should_stop)
+            controller = Controller(link, Codec(config), drive, loop, log, notify)
+            summary = controller.run(should_stop)
         finally:
             emulator.finish(link.now() + 0.02 if simulated else None)
     finally:
