@@ -197,8 +197,8 @@ def test_a_dbc_without_a_required_signal_is_refused_naming_it(tmp_path):
     ("old", "new", "words"),
     [
         (
-            "BO_ 16 PositionRequest: 1",
-            "BO_ 2147483664 PositionRequest: 1",
+            "BO_ 16 PositionRequest: 2",
+            "BO_ 2147483664 PositionRequest: 2",
             ["PositionRequest must be a plain frame with a standard 11-bit id"],
         ),
         (
@@ -216,7 +216,7 @@ def test_a_dbc_without_a_required_signal_is_refused_naming_it(tmp_path):
             "SG_ sdn : 0|5@1+ (1,0) [1|6]",
             ["robot.module_ids: module 7 does not fit PositionReply.sdn", "1..6"],
         ),
-        ("BO_ 16 PositionRequest: 1", "BO_ 16 PositionRequest 1", ["is not a valid DBC file"]),
+        ("BO_ 16 PositionRequest: 2", "BO_ 16 PositionRequest 2", ["is not a valid DBC file"]),
     ],
 )
 def test_a_dbc_the_codec_could_not_use_is_refused(tmp_path, old, new, words):

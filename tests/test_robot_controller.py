@@ -78,7 +78,8 @@ class _Replies:
         frame = self.codec.decode(message)
         if frame.kind == "position_request":
             for j, ident in enumerate(CONFIG.module_ids):
-                self.inbox.append(self.codec.position_reply(ident, self.angles[j]))
+                reply = self.codec.position_reply(ident, self.angles[j], frame.sequence)
+                self.inbox.append(reply)
         if frame.kind == "torque_command" and frame.ack:
             self.inbox.append(self.codec.torque_ack(frame.module))
 
@@ -87,6 +88,9 @@ class _Replies:
             return self.inbox.pop(0)
         self.t = max(self.t, deadline)
         return None
+
+    def arrival(self, message):
+        return self.t
 
     def sleep_until(self, t):
         self.t = max(self.t, t)
@@ -264,3 +268,101 @@ def test_the_same_controller_runs_on_the_wall_clock():
     assert 40 <= run.summary.cycles <= 51
     assert run.log["answered"].iloc[5:].min() == 8  # the modules answered every cycle
     assert run.trajectory.time[-1] >= 0.45
+
+
+class _Scripted:
+    """A link whose modules measure theta_j(t) = A sin(2 pi f t + j) when a position request
+    reaches them and answer 0.2 ms later (+0.1 ms per module), each frame read costing the
+    head 50 us; ``late`` = {(cycle, module)} replies come one period later, after the next
+    request, ``duplicated`` ones come twice, and with ``reordered`` a cycle's replies come
+    last module first."""
+
+    AMPLITUDE, FREQUENCY, PERIOD = 0.5, 1.0, 0.008
+
+    def __init__(self, late=(), duplicated=(), reordered=False):
+        self.codec = Codec(CONFIG)
+        self.late, self.duplicated, self.reordered = set(late), set(duplicated), reordered
+        self.inbox: list[tuple[float, can.Message]] = []
+        self.t, self.cycle = 0.0, -1
+
+    def angle(self, j, t):
+        return self.AMPLITUDE * math.sin(2 * math.pi * self.FREQUENCY * t + j)
+
+    def now(self):
+        return self.t
+
+    def send(self, message):
+        frame = self.codec.decode(message)
+        if frame.kind == "torque_command" and frame.ack:
+            self.inbox.append((self.t, self.codec.torque_ack(frame.module)))
+        if frame.kind != "position_request":
+            return
+        self.cycle += 1
+        order = list(enumerate(CONFIG.module_ids))
+        for j, ident in reversed(order) if self.reordered else order:
+            reply = self.codec.position_reply(ident, self.angle(j, self.t), frame.sequence)
+            when = self.t + 2e-4 + 1e-4 * j
+            if (self.cycle, ident) in self.late:
+                when += self.PERIOD
+            copies = 2 if (self.cycle, ident) in self.duplicated else 1
+            for _ in range(copies):
+                stamped = can.Message(
+                    arbitration_id=reply.arbitration_id,
+                    data=reply.data,
+                    is_extended_id=False,
+                    timestamp=when,
+                )
+                self.inbox.append((when, stamped))
+        if not self.reordered:
+            self.inbox.sort(key=lambda item: item[0])
+
+    def recv(self, deadline):
+        if self.inbox and min(w for w, _ in self.inbox) <= deadline:
+            k = min(range(len(self.inbox)), key=lambda i: self.inbox[i][0])
+            if self.reordered:  # in the order sent, not of arrival
+                k = next(i for i, (w, _) in enumerate(self.inbox) if w <= deadline)
+            when, message = self.inbox.pop(k)
+            self.t = max(self.t, when) + 5e-5
+            return message
+        self.t = max(self.t, deadline)
+        return None
+
+    def arrival(self, message):
+        return message.timestamp
+
+    def sleep_until(self, t):
+        self.t = max(self.t, t)
+
+    def computed(self, wall_s):
+        self.t += 3e-4
+
+
+@pytest.mark.parametrize(
+    "faults",
+    [
+        {"late": {(100, 5)}},  # module 5's reply of cycle 100 comes at the start of cycle 101
+        {"late": {(c, m) for c in range(20, 200, 7) for m in (2, 5, 8)}},
+        {"duplicated": {(c, 3) for c in range(0, 200, 3)}},
+        {"late": {(50, 1), (51, 1), (52, 1)}, "reordered": True},
+    ],
+)
+def test_no_velocity_beyond_what_the_angles_and_their_true_times_allow(faults):
+    """Issue 22: a reply that came after its cycle's read deadline was read as the next
+    cycle's angle and differenced against the fresh one microseconds later (velocity_5 from
+    0.42 to 13.42 rad/s). Each reply now answers its own request, and velocities use the
+    arrival stamps: no joint moves faster than A 2 pi f = 3.14 rad/s, but for the finite
+    difference's error."""
+    link = _Scripted(**faults)
+    drive = Drive(ROBOT, "passive", MuscleParameters.uniform(8))
+    loop = LoopSettings(period_s=_Scripted.PERIOD, duration_s=200 * _Scripted.PERIOD)
+    log = CycleLog(8, loop.period_s)
+    summary = Controller(link, link.codec, drive, loop, log).run()
+    frame = log.frame()
+    fastest = 2 * math.pi * _Scripted.FREQUENCY * _Scripted.AMPLITUDE
+    velocities = frame[[f"velocity_{j}" for j in range(1, 9)]].to_numpy()
+    assert np.abs(velocities).max() <= 1.01 * fastest
+    # Each late reply is dropped (a late reply's cycle leaves its module unanswered once).
+    assert summary.stale_replies == len(faults.get("late", ()))
+    if "late" in faults:
+        cycle, module = min(faults["late"])
+        assert not frame.loc[cycle, f"answered_{module}"]

@@ -35,17 +35,28 @@ def message(arbitration_id: int, data: str, extended: bool = False) -> can.Messa
 
 # (frame made by the codec, its id, its bytes by hand, what decoding it gives)
 HAND_FRAMES = [
-    (CODEC.position_request(3), 0x010, "03", Frame("position_request", 3)),
-    (CODEC.position_request(BROADCAST), 0x010, "1f", Frame("position_request", 31)),
-    # -2 counts is 0xFFFE, little-endian after the sdn byte.
+    # The cycle number in the second byte.
+    (CODEC.position_request(3), 0x010, "03 00", Frame("position_request", 3, sequence=0)),
+    (
+        CODEC.position_request(BROADCAST, 7),
+        0x010,
+        "1f 07",
+        Frame("position_request", 31, sequence=7),
+    ),
+    # -2 counts is 0xFFFE, little-endian after the sdn byte, then the cycle number.
     (
         CODEC.position_reply(3, -2 / ANGLE),
         0x011,
-        "03 fe ff",
-        Frame("position_reply", 3, -2 / ANGLE),
+        "03 fe ff 00",
+        Frame("position_reply", 3, -2 / ANGLE, sequence=0),
     ),
-    # 1 rad is 10430.378 counts, rounded to 10430 = 0x28BE.
-    (CODEC.position_reply(8, 1.0), 0x011, "08 be 28", Frame("position_reply", 8, 10430 / ANGLE)),
+    # 1 rad is 10430.378 counts, rounded to 10430 = 0x28BE; cycle 200 is 0xC8.
+    (
+        CODEC.position_reply(8, 1.0, 200),
+        0x011,
+        "08 be 28 c8",
+        Frame("position_reply", 8, 10430 / ANGLE, sequence=200),
+    ),
     (CODEC.speed_request(8), 0x012, "08", Frame("speed_request", 8)),
     (CODEC.speed_reply(5, 0.3), 0x013, "05 2c 01", Frame("speed_reply", 5, 0.3)),
     (CODEC.torque_request(1), 0x014, "01", Frame("torque_request", 1)),
@@ -78,7 +89,7 @@ def test_frames_have_the_documented_bytes(frame, arbitration_id, data, decoded):
     assert frame.dlc == len(frame.data)
     assert bytes(frame.data) == bytes.fromhex(data)
     value = None if decoded.value is None else pytest.approx(decoded.value, rel=1e-12)
-    expected = Frame(decoded.kind, decoded.module, value, decoded.ack)
+    expected = Frame(decoded.kind, decoded.module, value, decoded.ack, decoded.sequence)
     assert Codec(CONFIG).decode(message(arbitration_id, data)) == expected
 
 
@@ -111,7 +122,15 @@ def test_values_round_trip_within_half_a_count(kind, encode, scale, modules):
     st.sampled_from((*MODULES, BROADCAST)),
 )
 def test_requests_round_trip_to_each_module_and_the_broadcast(kind, dst):
-    assert CODEC.decode(getattr(CODEC, kind)(dst)) == Frame(kind, dst)
+    sequence = 0 if kind == "position_request" else None
+    assert CODEC.decode(getattr(CODEC, kind)(dst)) == Frame(kind, dst, sequence=sequence)
+
+
+@given(st.sampled_from(MODULES), st.integers(0, 255))
+def test_a_reply_carries_the_cycle_of_the_request_it_answers(module, cycle):
+    assert CODEC.sequences == 256
+    assert CODEC.decode(CODEC.position_request(module, cycle)).sequence == cycle
+    assert CODEC.decode(CODEC.position_reply(module, 0.1, cycle)).sequence == cycle
 
 
 @given(st.sampled_from((*MODULES, BROADCAST)), st.booleans(), st.sampled_from(MODULES))
@@ -141,17 +160,17 @@ def test_values_and_modules_that_do_not_fit_are_refused(encode, words):
 MALFORMED = [
     ("unknown id", message(0x100, "03")),
     ("unknown id", message(0x016, "03 00 00")),
-    ("wrong length", message(0x011, "03 fe")),
-    ("wrong length", message(0x011, "03 fe ff 00")),
-    ("wrong length", message(0x010, "")),
-    ("extended id", message(0x011, "03 fe ff", extended=True)),
-    ("remote frame", can.Message(arbitration_id=0x010, is_remote_frame=True, dlc=1)),
+    ("wrong length", message(0x011, "03 fe ff")),  # a reply without its cycle number
+    ("wrong length", message(0x011, "03 fe ff 00 00")),
+    ("wrong length", message(0x010, "03")),
+    ("extended id", message(0x011, "03 fe ff 00", extended=True)),
+    ("remote frame", can.Message(arbitration_id=0x010, is_remote_frame=True, dlc=2)),
     ("error frame", can.Message(is_error_frame=True)),
-    ("out of range", message(0x011, "09 00 00")),  # module 9 is not configured
-    ("out of range", message(0x010, "09")),
-    ("out of range", message(0x011, "1f 00 00")),  # the broadcast address never replies
-    ("out of range", message(0x011, "00 00 00")),  # sdn below the DBC's minimum
-    ("out of range", message(0x011, "03 00 80")),  # -32768, outside the value's range
+    ("out of range", message(0x011, "09 00 00 00")),  # module 9 is not configured
+    ("out of range", message(0x010, "09 00")),
+    ("out of range", message(0x011, "1f 00 00 00")),  # the broadcast address never replies
+    ("out of range", message(0x011, "00 00 00 00")),  # sdn below the DBC's minimum
+    ("out of range", message(0x011, "03 00 80 00")),  # -32768, outside the value's range
     ("out of range", message(0x020, "22 00 80")),
 ]
 
@@ -201,20 +220,21 @@ def shipped_dbc() -> str:
 
 def test_a_labs_dbc_is_read_by_message_and_signal_names(tmp_path):
     # Other ids, a longer reply with a status byte this project does not use.
-    text = shipped_dbc().replace("BO_ 17 PositionReply: 3", "BO_ 273 PositionReply: 4")
+    text = shipped_dbc().replace("BO_ 17 PositionReply: 4", "BO_ 273 PositionReply: 5")
     text = (
         text.replace(
-            ' SG_ position : 8|16@1- (1,0) [-32767|32767] "counts" Head\n',
-            ' SG_ position : 8|16@1- (1,0) [-32767|32767] "counts" Head\n'
-            ' SG_ status : 24|8@1+ (1,0) [0|255] "" Head\n',
+            ' SG_ seq : 24|8@1+ (1,0) [0|255] "" Head\n',
+            ' SG_ seq : 24|8@1+ (1,0) [0|255] "" Head\n'
+            ' SG_ status : 32|8@1+ (1,0) [0|255] "" Head\n',
         )
         .replace("CM_ BO_ 17 ", "CM_ BO_ 273 ")
         .replace("CM_ SG_ 17 ", "CM_ SG_ 273 ")
     )
     (tmp_path / "lab.dbc").write_text(text, encoding="utf-8")
     codec = Codec(CONFIG.with_protocol(dbc=tmp_path / "lab.dbc"))
-    frame = codec.position_reply(3, -2 / ANGLE)
-    assert frame.arbitration_id == 0x111 and bytes(frame.data) == bytes.fromhex("03 fe ff 00")
-    assert codec.decode(message(0x111, "03 fe ff 07")) == Frame("position_reply", 3, -2 / ANGLE)
-    assert codec.decode(message(0x011, "03 fe ff")) is None
+    frame = codec.position_reply(3, -2 / ANGLE, 9)
+    assert frame.arbitration_id == 0x111 and bytes(frame.data) == bytes.fromhex("03 fe ff 09 00")
+    decoded = codec.decode(message(0x111, "03 fe ff 09 07"))
+    assert decoded == Frame("position_reply", 3, -2 / ANGLE, sequence=9)
+    assert codec.decode(message(0x011, "03 fe ff 09")) is None
     assert codec.rejected == {"unknown id": 1}

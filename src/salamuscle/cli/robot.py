@@ -132,6 +132,8 @@ def _summary_table(summary, frame) -> Table:
         table.add_row("jitter of the cycle starts", f"{t.jitter_s * 1e3:.3f}", "")
     for reason, count in sorted(summary.rejected.items()):
         table.add_row(f"rejected frames: {reason}", str(count), "")
+    if summary.stale_replies:
+        table.add_row("late replies dropped (an earlier cycle's)", str(summary.stale_replies), "")
     return table
 
 

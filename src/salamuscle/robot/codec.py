@@ -36,12 +36,15 @@ class Frame:
     """One decoded frame. ``kind``: a key of `LAYOUTS`; ``module``: the dst of a request or
     command (a module id or the broadcast address) or the sdn of a reply or acknowledge;
     ``value``: rad, rad/s or N*m (None for requests and acknowledges); ``ack``: for a torque
-    command, whether it asks for an acknowledge (None otherwise)."""
+    command, whether it asks for an acknowledge (None otherwise); ``sequence``: the cycle
+    number of a position request, or of the request a position reply answers (None
+    otherwise)."""
 
     kind: str
     module: int
     value: float | None = None
     ack: bool | None = None
+    sequence: int | None = None
 
 
 @dataclass(frozen=True)
@@ -79,11 +82,15 @@ class Codec:
             scale = None if layout.scale is None else getattr(config.protocol, layout.scale)
             self._specs[kind] = _Spec(kind, layout, message, ranges, scale)
         self._by_id = {spec.message.frame_id: spec for spec in self._specs.values()}
+        # How many cycle numbers a position request can carry: the head's run modulo this.
+        request = self._specs["position_request"]
+        self.sequences = int(request.ranges[request.layout.sequence][1]) + 1
 
     # Frames the head sends.
-    def position_request(self, dst: int) -> can.Message:
-        """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint angle."""
-        return self._encode("position_request", dst)
+    def position_request(self, dst: int, sequence: int = 0) -> can.Message:
+        """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint angle, in the
+        head's cycle ``sequence`` (0 .. `sequences` - 1)."""
+        return self._encode("position_request", dst, sequence=sequence)
 
     def speed_request(self, dst: int) -> can.Message:
         """Ask module ``dst`` (every module: ``dst = broadcast``) for its joint speed."""
@@ -99,9 +106,10 @@ class Codec:
         return self._encode("torque_command", dst, torque_nm, ack)
 
     # Frames a module sends (for emulated modules).
-    def position_reply(self, sdn: int, angle_rad: float) -> can.Message:
-        """Module ``sdn``'s joint angle, rad (> 0 bent to the left)."""
-        return self._encode("position_reply", sdn, angle_rad)
+    def position_reply(self, sdn: int, angle_rad: float, sequence: int = 0) -> can.Message:
+        """Module ``sdn``'s joint angle, rad (> 0 bent to the left), answering the position
+        request of cycle ``sequence``."""
+        return self._encode("position_reply", sdn, angle_rad, sequence=sequence)
 
     def speed_reply(self, sdn: int, rad_s: float) -> can.Message:
         """Module ``sdn``'s joint speed, rad/s (> 0 while the angle increases)."""
@@ -141,6 +149,7 @@ class Codec:
             int(module),
             None if layout.value is None else values[layout.value] / spec.scale,
             None if layout.flag is None else bool(values[layout.flag]),
+            None if layout.sequence is None else int(values[layout.sequence]),
         )
 
     def _reject(self, reason: str, message: can.Message) -> None:
@@ -153,7 +162,12 @@ class Codec:
         )
 
     def _encode(
-        self, kind: str, module: int, value: float | None = None, flag: bool | None = None
+        self,
+        kind: str,
+        module: int,
+        value: float | None = None,
+        flag: bool | None = None,
+        sequence: int | None = None,
     ) -> can.Message:
         spec = self._specs[kind]
         layout = spec.layout
@@ -171,6 +185,18 @@ class Codec:
             raw[layout.flag] = self._raw(spec, layout.flag, 1 if flag else 0)
         if layout.value is not None:
             raw[layout.value] = self._value_raw(spec, value)
+        if layout.sequence is not None:
+            low, high = spec.ranges[layout.sequence]
+            if isinstance(sequence, bool) or not isinstance(sequence, int):
+                raise InputError(
+                    f"{kind}: {layout.sequence} must be a whole number, got {sequence!r}."
+                )
+            if not low <= sequence <= high:
+                raise InputError(
+                    f"{kind}: {layout.sequence} = {sequence} does not fit "
+                    f"{layout.message}.{layout.sequence}, which holds {low:g}..{high:g}."
+                )
+            raw[layout.sequence] = self._raw(spec, layout.sequence, sequence)
         data = spec.message.encode(raw, scaling=False, strict=False)
         return can.Message(arbitration_id=spec.message.frame_id, data=data, is_extended_id=False)
 

@@ -4,10 +4,14 @@ derive the joint velocities, compute the torques (`salamuscle.robot.drive`), che
 
 Reading: one broadcast position request answered by every module with its id in ``sdn``
 (thesis 5.3.4, the default), or a request per module in turn (``read="poll"``), optionally
-also for speed and torque (the first firmware's loop). Replies are gathered until all have
-come or the read deadline. A joint's velocity is the difference of its last two angles
-over the time between their arrivals, smoothed by a first-order low-pass filter of time
-constant ``velocity_filter_s`` (0: none): encoder noise over a 2 ms difference is large.
+also for speed and torque (the first firmware's loop). Every position request carries the
+cycle's number (modulo the codec's `sequences`) and a reply counts only if it echoes it: a
+reply that comes after its cycle's read deadline is counted (``stale_replies``) and
+dropped, never read as the next cycle's angle. Replies are gathered until all have come or
+the read deadline. A joint's velocity is the difference of its last two angles over the
+time between their arrivals (the link's `arrival` stamps, not when the head got round to
+decoding them), smoothed by a first-order low-pass filter of time constant
+``velocity_filter_s`` (0: none): encoder noise over a 2 ms difference is large.
 
 Writing: a torque command per module, each waiting for its acknowledge when ``ack`` is on,
 with ``torque_pause_s`` between frames (thesis 5.3.5). Zero torques go to every module on
@@ -117,8 +121,9 @@ class LoopSettings:
 class RunSummary:
     """How a run went: ``cycles`` done, the ``stop_reason`` (None: it ran its duration),
     ``warnings`` given at its start, frames the codec rejected by reason, the cycle log
-    (`salamuscle.robot.cyclelog.CycleLog`), and the modules whose exit zero was never
-    acknowledged (``unconfirmed_zeros``, their ids: they may still hold a torque)."""
+    (`salamuscle.robot.cyclelog.CycleLog`), the modules whose exit zero was never
+    acknowledged (``unconfirmed_zeros``, their ids: they may still hold a torque), and how
+    many position replies came for an earlier cycle and were dropped (``stale_replies``)."""
 
     cycles: int
     stop_reason: str | None
@@ -126,6 +131,7 @@ class RunSummary:
     rejected: dict[str, int]
     log: object
     unconfirmed_zeros: tuple[int, ...] = ()
+    stale_replies: int = 0
 
 
 class Controller:
@@ -155,6 +161,8 @@ class Controller:
         self.velocity = np.zeros(na)
         self._seen_at = np.full(na, np.nan)
         self._silent = np.zeros(na, dtype=bool)
+        self._sequence = 0  # this cycle's number, modulo codec.sequences
+        self.stale_replies = 0
 
     def warnings(self) -> list[str]:
         """What is wrong with the settings but not forbidden: an explicit Euler activation
@@ -189,7 +197,13 @@ class Controller:
         finally:
             unconfirmed = self._zero_torques()
         return RunSummary(
-            cycles, reason, self.warnings(), dict(self.codec.rejected), self.log, unconfirmed
+            cycles,
+            reason,
+            self.warnings(),
+            dict(self.codec.rejected),
+            self.log,
+            unconfirmed,
+            self.stale_replies,
         )
 
     def _cycle(self, k: int, start: float) -> str | None:
@@ -251,13 +265,14 @@ class Controller:
         keep those that come. Returns the mask of modules whose angle came."""
         s, link, codec = self.settings, self.link, self.codec
         answered = np.zeros(len(self.index), dtype=bool)
+        self._sequence = (self._sequence + 1) % codec.sequences
         if s.read == "broadcast":
-            link.send(codec.position_request(codec.broadcast))
+            link.send(codec.position_request(codec.broadcast, self._sequence))
             self._gather(answered, link.now() + s.read_deadline_s, None)
         else:
             deadline = link.now() + s.read_deadline_s
             for ident in codec.module_ids:
-                link.send(codec.position_request(ident))
+                link.send(codec.position_request(ident, self._sequence))
                 self._gather(answered, deadline, (ident, "position_reply"))
                 if s.read_speed_torque:
                     for request, reply in (
@@ -280,8 +295,8 @@ class Controller:
             if frame is None:
                 continue
             j = self.index.get(frame.module)
-            if frame.kind == "position_reply" and j is not None:
-                self._take_angle(j, frame.value, link.now())
+            if frame.kind == "position_reply" and j is not None and self._fresh(frame):
+                self._take_angle(j, frame.value, link.arrival(message))
                 answered[j] = True
             if wanted is not None and (frame.module, frame.kind) == wanted:
                 return
@@ -314,10 +329,17 @@ class Controller:
             frame = self.codec.decode(message)
             if frame is not None and frame.kind == "torque_ack" and frame.module == ident:
                 return True
-            if frame is not None and frame.kind == "position_reply":
+            if frame is not None and frame.kind == "position_reply" and self._fresh(frame):
                 j = self.index.get(frame.module)
-                if j is not None:  # a late angle: keep it
-                    self._take_angle(j, frame.value, self.link.now())
+                if j is not None:  # this cycle's angle, after the read: still true
+                    self._take_angle(j, frame.value, self.link.arrival(message))
+        return False
+
+    def _fresh(self, frame) -> bool:
+        """Whether a position reply answers this cycle's request; a stale one is counted."""
+        if frame.sequence == self._sequence:
+            return True
+        self.stale_replies += 1
         return False
 
     def _zero_torques(self) -> tuple[int, ...]:

@@ -299,7 +299,8 @@ class EmulatedRobot:
             self._advance_plant(t)
             state = self.plant.state
             if frame.kind == "position_request":
-                reply = self.codec.position_reply(ident, self._measured_angle(j))
+                angle = self._measured_angle(j)
+                reply = self.codec.position_reply(ident, angle, frame.sequence)
             elif frame.kind == "speed_request":
                 reply = self.codec.speed_reply(ident, float(state.joint_velocities[0, j]))
             elif frame.kind == "torque_request":

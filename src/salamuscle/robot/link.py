@@ -29,6 +29,9 @@ class Link(Protocol):
 
     def recv(self, deadline: float) -> can.Message | None: ...
 
+    def arrival(self, message: can.Message) -> float:
+        """When ``message`` arrived (s; only differences between arrivals are used)."""
+
     def sleep_until(self, t: float) -> None: ...
 
     def computed(self, wall_s: float) -> None:
@@ -55,6 +58,13 @@ class RealTimeLink:
         """The next frame, or None once ``deadline`` has passed without one."""
         left = deadline - self.now()
         return self.bus.recv(timeout=max(0.0, left))
+
+    def arrival(self, message: can.Message) -> float:
+        """The interface's receive stamp (python-can's ``timestamp``: the kernel's for
+        socketcan, the sender's on a virtual bus that keeps stamps), so that a frame read
+        late out of the queue keeps the time it came; the link's clock where the interface
+        gives none."""
+        return float(message.timestamp) if message.timestamp else self.now()
 
     def sleep_until(self, t: float) -> None:
         left = t - self.now()
@@ -118,6 +128,10 @@ class SimulatedLink:
                 self._advance(max(deadline, self._now))
                 return None
             self._advance(max(upcoming, self._now))
+
+    def arrival(self, message: can.Message) -> float:
+        """When the emulated module's frame reached the bus's end (simulated s)."""
+        return float(message.timestamp)
 
     def sleep_until(self, t: float) -> None:
         self._advance(max(t, self._now))

@@ -7,7 +7,9 @@ The head (master) asks the joint modules (slaves) for their angle, speed or torq
 module id at a time or all at once through the broadcast address (``protocol.broadcast``,
 0x1F in the thesis' firmware v6); every reply carries the sender's id in its ``sdn``
 signal, so the head waits for one I2C round trip instead of one per module (thesis
-5.3.4). A torque command may ask for an acknowledge (thesis 5.3.3).
+5.3.4). A torque command may ask for an acknowledge (thesis 5.3.3). A position request
+carries the head's cycle number (``seq``, modulo 256) and its reply echoes it, so that a
+reply that comes late is told from the next cycle's (this project's addition).
 
 The shipped layout (``data/salamander_modules.dbc``) is this project's choice: the real
 firmware's is not published. A lab passes its own DBC; messages and signals are found by
@@ -40,7 +42,8 @@ class Layout:
     """Where one kind of frame lives in the DBC: its ``message``, the ``address`` signal
     holding a module id (``dst`` towards a module, ``sdn`` from one) and, for frames that
     carry a value, its signal, the `ProtocolConfig` attribute that scales it into counts
-    and its physical unit; ``flag`` is TorqueCommand's acknowledge request."""
+    and its physical unit; ``flag`` is TorqueCommand's acknowledge request; ``sequence``
+    the cycle number a position request carries and its reply echoes."""
 
     message: str
     address: str
@@ -48,11 +51,13 @@ class Layout:
     scale: str | None = None
     unit: str | None = None
     flag: str | None = None
+    sequence: str | None = None
 
     @property
     def signals(self) -> tuple[str, ...]:
         """The signals the DBC message must have."""
-        return tuple(s for s in (self.address, self.flag, self.value) if s is not None)
+        names = (self.address, self.flag, self.value, self.sequence)
+        return tuple(s for s in names if s is not None)
 
     @property
     def from_module(self) -> bool:
@@ -61,8 +66,10 @@ class Layout:
 
 
 LAYOUTS: dict[str, Layout] = {
-    "position_request": Layout("PositionRequest", "dst"),
-    "position_reply": Layout("PositionReply", "sdn", "position", "angle_counts_per_rad", "rad"),
+    "position_request": Layout("PositionRequest", "dst", sequence="seq"),
+    "position_reply": Layout(
+        "PositionReply", "sdn", "position", "angle_counts_per_rad", "rad", sequence="seq"
+    ),
     "speed_request": Layout("SpeedRequest", "dst"),
     "speed_reply": Layout("SpeedReply", "sdn", "speed", "speed_counts_per_rad_s", "rad/s"),
     "torque_request": Layout("TorqueRequest", "dst"),
