@@ -52,20 +52,21 @@ def test_the_cycle_log_is_plotted(emulated, tmp_path):
     assert refused.returncode == 2 and ".parquet or .csv" in refused.stderr
 
 
-def test_ctrl_c_sends_zero_torque_to_every_module(tmp_path):
-    frames = tmp_path / "frames.csv"
+def _interrupted_emulation(folder, signum, inherited):
+    """Start `robot emulate --clock real` with SIGINT's disposition ``inherited`` (what a
+    parent may leave it: the default, or ignored), send ``signum`` once it swims, and return
+    its exit status, stderr and each module's last torque command, from the modules' own
+    record of the frames they received."""
+    frames = folder / "frames.csv"
     process = subprocess.Popen(
         [sys.executable, "-m", "salamuscle", "robot", "emulate", "--clock", "real",
          "--duration", "120", "--record-frames", str(frames), "--no-animation",
-         "--out", str(tmp_path / "out")],
+         "--out", str(folder / "out")],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
         env=os.environ | {"PYTHONUNBUFFERED": "1"},
-        # In the full suite the child has run to its end, Ctrl-C lost (exit 0 after the
-        # whole run), as if it inherited an ignored SIGINT; a user's terminal gives the
-        # default, which Python turns into KeyboardInterrupt.
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+        preexec_fn=lambda: signal.signal(signal.SIGINT, inherited),
     )  # fmt: skip
     try:
         line = process.stdout.readline()
@@ -73,19 +74,48 @@ def test_ctrl_c_sends_zero_torque_to_every_module(tmp_path):
             line = process.stdout.readline()
         assert line, process.stderr.read()
         time.sleep(1.0)  # the loop is swimming: torques are being sent
-        process.send_signal(signal.SIGINT)
+        process.send_signal(signum)
         _, stderr = process.communicate(timeout=60)
     finally:
         process.kill()
-    assert process.returncode == 130, stderr
     with open(frames, newline="") as f:
         commands = [r for r in csv.DictReader(f) if r["kind"] == "torque_command"]
+    assert len(commands) > 8 * 20  # it ran for a while before the signal
+    assert any(float(r["value"]) != 0.0 for r in commands)  # not zeros all along
     last = {}
     for row in commands:
         last[row["module"]] = float(row["value"])
-    assert len(commands) > 8 * 20  # it ran for a while before Ctrl-C
-    assert last == {str(m): 0.0 for m in range(1, 9)}
-    assert any(float(r["value"]) != 0.0 for r in commands)  # not zeros all along
+    return process.returncode, stderr, last
+
+
+ZEROS = {str(m): 0.0 for m in range(1, 9)}
+
+
+@pytest.mark.parametrize(
+    ("signum", "inherited", "status"),
+    [
+        (signal.SIGINT, signal.SIG_DFL, 130),
+        # A parent that ignores SIGINT (a test runner's, a nohup) does not make it lost.
+        (signal.SIGINT, signal.SIG_IGN, 130),
+        (signal.SIGTERM, signal.SIG_DFL, 143),
+    ],
+    ids=["ctrl-c", "ctrl-c-with-sigint-ignored-by-the-parent", "sigterm"],
+)
+def test_a_signal_sends_zero_torque_to_every_module(tmp_path, signum, inherited, status):
+    returncode, stderr, last = _interrupted_emulation(tmp_path, signum, inherited)
+    assert returncode == status, stderr
+    assert "stopping: zero torque to every module" in stderr
+    assert last == ZEROS
+
+
+@pytest.mark.slow
+def test_fifty_interrupts_fifty_times_zeros(tmp_path):
+    for k in range(50):
+        inherited = signal.SIG_IGN if k % 2 else signal.SIG_DFL
+        folder = tmp_path / str(k)
+        folder.mkdir()
+        returncode, stderr, last = _interrupted_emulation(folder, signal.SIGINT, inherited)
+        assert (returncode, last) == (130, ZEROS), (k, stderr)
 
 
 def test_a_run_on_a_bus_through_python_can(tmp_path):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import signal
 import sys
 from pathlib import Path
 from typing import Annotated
@@ -81,6 +82,43 @@ def water_options(options: list[str] | None) -> dict[str, float]:
             ) from None
     Water().with_options(**changes)
     return changes
+
+
+class StopFlag:
+    """A stop asked for by a signal (Ctrl-C, and ``signals`` beside it): the first sets the
+    flag (a loop that asks it each round ends cleanly) and prints ``notice``; a second
+    raises KeyboardInterrupt. Its handlers replace whatever the process inherited, ignored
+    included, and the previous ones come back on exit."""
+
+    def __init__(self, notice: str, signals: tuple[int, ...] = (signal.SIGINT,)) -> None:
+        self.notice, self.signals = notice, signals
+        self.received: int | None = None  # the first signal's number
+
+    def __enter__(self) -> StopFlag:
+        self._previous = {s: signal.signal(s, self._handle) for s in self.signals}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for s, handler in self._previous.items():
+            signal.signal(s, handler)
+
+    def _handle(self, signum, frame) -> None:
+        if self.received is not None:
+            raise KeyboardInterrupt
+        self.received = signum
+        errors.print(self.notice, highlight=False)
+
+    @property
+    def requested(self) -> bool:
+        return self.received is not None
+
+    def __call__(self) -> bool:
+        return self.requested
+
+    @property
+    def exit_status(self) -> int:
+        """The shell's status for a process ended by the signal received: 128 + its number."""
+        return 128 + int(self.received)
 
 
 def clean_errors(command):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import contextlib
-import signal
 import warnings
 from pathlib import Path
 from typing import Annotated
@@ -19,11 +18,11 @@ from salamuscle.cli.app import (
     MomentArmOption,
     NoTailOption,
     RobotOption,
+    StopFlag,
     WaterOption,
     app,
     clean_errors,
     console,
-    errors,
     water_options,
 )
 from salamuscle.fitting import defaults
@@ -38,27 +37,9 @@ SchedulerOption = Annotated[
 ]
 
 
-class _StopFlag:
+def _stop_after_iteration() -> StopFlag:
     """Ctrl-C asks a run to stop after the current iteration; a second one stops now."""
-
-    def __init__(self) -> None:
-        self.requested = False
-
-    def __enter__(self) -> _StopFlag:
-        self._previous = signal.signal(signal.SIGINT, self._handle)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        signal.signal(signal.SIGINT, self._previous)
-
-    def _handle(self, signum, frame) -> None:
-        if self.requested:
-            raise KeyboardInterrupt
-        self.requested = True
-        errors.print("stopping after the current iteration (Ctrl-C again to stop now)")
-
-    def __call__(self) -> bool:
-        return self.requested
+    return StopFlag("stopping after the current iteration (Ctrl-C again to stop now)")
 
 
 def _executor(scheduler: str | None):
@@ -234,7 +215,7 @@ def fit(
             done, total = record.iterations, record.config["iterations"]
         executor = _executor(scheduler)
         try:
-            with _StopFlag() as stop, _fit_progress() as bar:
+            with _stop_after_iteration() as stop, _fit_progress() as bar:
                 progress = _fit_loop(bar, run_name, total, done)
                 result = run_fit(
                     config,
@@ -421,7 +402,7 @@ def campaign(
     with RunStore(store) as runs:
         executor = _executor(scheduler)
         try:
-            with _StopFlag() as stop, _fit_progress() as bar:
+            with _stop_after_iteration() as stop, _fit_progress() as bar:
                 on_run, progress = campaign_callbacks(bar, plan)
                 results = run_campaign(
                     plan,

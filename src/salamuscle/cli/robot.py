@@ -4,6 +4,7 @@ its CAN bus, or on the robot emulated behind the same bus (thesis chapter 5)."""
 from __future__ import annotations
 
 import csv
+import signal
 from pathlib import Path
 from typing import Annotated
 
@@ -17,6 +18,7 @@ from salamuscle.cli.app import (
     NoTailOption,
     OverwriteOption,
     RobotOption,
+    StopFlag,
     app,
     clean_errors,
     console,
@@ -167,6 +169,24 @@ def _exit_status(summary) -> int:
     return 0
 
 
+def _robot_stop() -> StopFlag:
+    """Ctrl-C or SIGTERM end the robot's loop at the next cycle, with zero torque to every
+    module; whatever disposition the process inherited (a SIGINT ignored by a parent
+    included), and without an exception raised wherever the loop happens to be."""
+    return StopFlag(
+        "stopping: zero torque to every module (Ctrl-C again to stop at once)",
+        (signal.SIGINT, signal.SIGTERM),
+    )
+
+
+def _exit_if_stopped(stop: StopFlag) -> None:
+    """After a run a signal ended: nothing more is written, and the status is the signal's
+    (130 for Ctrl-C, 143 for SIGTERM)."""
+    if stop.requested:
+        errors.print("interrupted; the output folder was left as it was.", highlight=False)
+        raise typer.Exit(stop.exit_status)
+
+
 def _notify(line: str) -> None:
     console.print(f"[bold yellow]{escape(line)}[/]", highlight=False)
 
@@ -209,9 +229,11 @@ def robot_run(
     )
     if log is not None and log.suffix not in (".parquet", ".csv"):
         raise InputError(f"--log takes a .parquet or .csv file, got {log.name!r}.")
-    summary = run_robot(bus, drive, loop, notify=_notify)
+    with _robot_stop() as stop:
+        summary = run_robot(bus, drive, loop, should_stop=stop, notify=_notify)
     frame = summary.log.frame()
     _report(summary, frame)
+    _exit_if_stopped(stop)
     if log is not None:
         console.print(f"wrote {summary.log.write(log)}")
     if code := _exit_status(summary):
@@ -300,14 +322,18 @@ def robot_emulate(
     holder = {"cycles": 0}
 
     def announce() -> bool:
-        """Asked before every cycle: once one has run, say so (a test waits for it)."""
+        """Asked before every cycle: once one has run, say so (a test waits for it); then
+        whether a signal asked the run to stop."""
         holder["cycles"] += 1
         if holder["cycles"] == 2:
             console.print("running the emulated robot (Ctrl-C stops it)")
-        return False
+        return stop()
 
     try:
-        with console.status("emulating the robot (the first run compiles, a minute or so)"):
+        with (
+            _robot_stop() as stop,
+            console.status("emulating the robot (the first run compiles, a minute or so)"),
+        ):
             run = emulate(
                 body,
                 drive,
@@ -327,6 +353,7 @@ def robot_emulate(
         if record_frames is not None and "emulator" in holder:
             _write_frames(holder["emulator"], record_frames)
     _report(run.summary, run.log)
+    _exit_if_stopped(stop)
     dropped = sum(run.emulator.dropped.values())
     if dropped:
         console.print(f"frames dropped: {dict(run.emulator.dropped)}")

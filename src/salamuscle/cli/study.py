@@ -14,7 +14,7 @@ from salamuscle.cli.fitting import (
     StoreOption,
     _executor,
     _fit_progress,
-    _StopFlag,
+    _stop_after_iteration,
     campaign_callbacks,
 )
 
@@ -50,7 +50,7 @@ def study_timing(
     plan = load_campaign(campaign) if campaign is not None else None
     executor = _executor(scheduler)
     try:
-        with _StopFlag() as stop, _fit_progress() as bar:
+        with _stop_after_iteration() as stop, _fit_progress() as bar:
             on_run, fit_progress = campaign_callbacks(bar, plan)  # called only with a plan
             result = run_timing_study(
                 store,
