@@ -226,3 +226,56 @@ def test_a_watchdog_stop_and_unacknowledged_zeros_exit_with_their_own_status(tmp
     assert _exit_status(watchdog) == EXIT_WATCHDOG == 3
     assert _exit_status(RunSummary(1250, None, [], {}, None)) == 0
     assert _exit_status(RunSummary(12, "stopped", [], {}, None)) == 0
+
+
+def test_a_fitted_set_is_driven_on_the_robot_with_the_emg_it_was_fitted_with(tmp_path):
+    """Issue 23: `robot emulate --params fitted` drove the fitted muscles with the robot
+    test's 54 degrees per joint instead of the EMG they were fitted with. A fit at a
+    non-default EMG wave speed, exported, is driven with that EMG, the one a swim of the set
+    takes: the stimulation the head applies equals the engine's for the set."""
+    import numpy as np
+    import pandas as pd
+
+    from salamuscle.cli.robot import _drive
+    from salamuscle.io.parameter_file import fitted_emg_wave_speed, read_parameters
+    from salamuscle.model.emg import ReconstructedEMG
+    from salamuscle.robot.session import robot_test_stimulation
+
+    store, exported = tmp_path / "runs.sqlite", tmp_path / "e.toml"
+    fitted = cli(
+        "fit", "--population", "4", "--iterations", "1", "--duration", "2", "--transient",
+        "1", "--emg-wave-speed", "1.6", "--store", store, "--name", "e",
+    )  # fmt: skip
+    assert fitted.returncode == 0, fitted.stderr
+    assert cli("runs", "export", "e", "--store", store, "--out", exported).returncode == 0
+    assert fitted_emg_wave_speed(exported) == 1.6
+    body = morphology.preset("salamander")
+    engine_emg = ReconstructedEMG.for_robot(body, 1.6, frequency=1.0)
+    grid = np.linspace(0.0, 2.0, 401)
+    drive = _drive(body, "muscle", str(exported), 1.0, None, "exact")
+    np.testing.assert_array_equal(drive.stimulation.at(grid), engine_emg.at(grid))
+    # The robot test's EMG stays an option, and is what a set that says nothing gets.
+    test_emg = robot_test_stimulation(body, 1.0, 54.0)
+    for given in (_drive(body, "muscle", str(exported), 1.0, 54.0, "exact"),
+                  _drive(body, "muscle", "robot-test", 1.0, None, "exact")):  # fmt: skip
+        np.testing.assert_array_equal(given.stimulation.at(grid), test_emg.at(grid))
+    # On the emulated robot, cycle by cycle, delayed by the set's time lag as the engine does.
+    out = tmp_path / "emulated"
+    done = cli(
+        "robot", "emulate", "--params", exported, "--frequency", "1", "--duration", "2",
+        "--no-animation", "--out", out,
+    )  # fmt: skip
+    assert done.returncode in (0, 1), done.stdout + done.stderr  # 1: too short for a report
+    log = pd.read_parquet(out / "cycles.parquet")
+    lag = read_parameters(exported, body.n_joints).time_lag[0]
+    expected = engine_emg.at(log["t_start_s"].to_numpy() - lag)
+    for j in range(body.n_joints):
+        for s, side in enumerate(("left", "right")):
+            np.testing.assert_allclose(log[f"stimulation_{side}_{j + 1}"], expected[:, j, s])
+    # A swim of the exported set takes the same EMG, and says so in its parameters.toml.
+    swum = cli(
+        "swim", "--params", exported, "--duration", "3", "--transient", "1",
+        "--no-animation", "--no-step-check", "--out", tmp_path / "swim",
+    )  # fmt: skip
+    assert swum.returncode == 0, swum.stderr
+    assert fitted_emg_wave_speed(tmp_path / "swim" / "parameters.toml") == 1.6

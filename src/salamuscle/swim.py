@@ -17,7 +17,12 @@ from salamuscle.base.errors import InputError
 from salamuscle.base.version import __version__
 from salamuscle.io.output_folder import check_replaceable, write_staged
 from salamuscle.io.parameter_file import default_set, write_parameters
-from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_time_lag
+from salamuscle.model.emg import (
+    DEFAULT_EMG_WAVE_SPEED,
+    ReconstructedEMG,
+    check_emg_wave_speed,
+    check_time_lag,
+)
 from salamuscle.model.joint import check_moment_arm, rescaled_w
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import MuscleParameters
@@ -40,8 +45,10 @@ class SwimSetup:
     where it came from (``params_source``: a named set, a file, ...), the stimulation
     (reconstructed EMG at ``frequency`` Hz, which the engine delays by the set's time lag),
     ``duration`` and ``dt`` (s), the water, the target, the analysis transient (s), the
-    muscles' moment arm (`salamuscle.model.joint.moment_arm`) and whether the swim is checked
-    against the same swim at half the step (`check_step`)."""
+    muscles' moment arm (`salamuscle.model.joint.moment_arm`), whether the swim is checked
+    against the same swim at half the step (`check_step`), and the EMG wave speed (BL per
+    cycle) the stimulation was built with, which the swim's parameters.toml records so that
+    the set is swum again, or driven on the robot, with the same EMG."""
 
     robot: Robot
     params: MuscleParameters
@@ -56,6 +63,7 @@ class SwimSetup:
     params_source: str = "given"
     moment_arm: str = "thesis"
     step_check: bool = True
+    emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
 
     @property
     def frequency(self) -> float:
@@ -126,6 +134,7 @@ def prepare_swim(
         params_source,
         moment_arm,
         bool(step_check),
+        check_emg_wave_speed(emg_wave_speed),
     )
 
 
@@ -284,7 +293,12 @@ def _write_results(
     robot, target = setup.robot, setup.target
     files = [
         _write_metrics(setup, result, reference, folder / "metrics.json"),
-        write_parameters(setup.params, folder / "parameters.toml", comment="swim parameters"),
+        write_parameters(
+            setup.params,
+            folder / "parameters.toml",
+            comment="swim parameters",
+            emg_wave_speed=setup.emg_wave_speed,
+        ),
         _write_timeseries(setup, traj, folder / "timeseries.csv"),
     ]
     np.savez_compressed(

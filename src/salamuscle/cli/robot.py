@@ -47,7 +47,12 @@ ParamsOption = Annotated[
 ]
 FrequencyOption = Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")]
 LagOption = Annotated[
-    float, typer.Option(help="EMG lag from joint to joint (degrees; the thesis' robot test: 54).")
+    float | None,
+    typer.Option(
+        help="Drive the thesis' robot-test EMG, with this lag from joint to joint (degrees; "
+        "54 in the thesis). Default: the EMG the parameter set was fitted with where it says "
+        "(fitted, an exported fit), else the robot test's 54."
+    ),
 ]
 PeriodOption = Annotated[float, typer.Option(help="Control period (s).")]
 DurationOption = Annotated[float, typer.Option(help="Length of the run (s).")]
@@ -78,20 +83,25 @@ def _config(config, interface, channel, bitrate, dbc):
 
 
 def _drive(robot, mode, params, frequency, lag_deg, activation, recorded=None):
-    """The head's law: the muscles of ``params`` on the robot-test EMG (or a recorded one),
-    or the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``."""
-    from salamuscle.io.parameter_file import load_parameters
-    from salamuscle.model.emg import RecordedEMG
+    """The head's law: the muscles of ``params`` on the EMG they were fitted with (the
+    reconstructed EMG at their `fitted_emg_wave_speed`, as a swim builds it), on the
+    robot-test EMG where the set says none or ``lag_deg`` is given, or on a recorded EMG; or
+    the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``."""
+    from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
+    from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
     from salamuscle.model.target import thesis_target
     from salamuscle.robot.drive import Drive
     from salamuscle.robot.session import robot_test_stimulation
 
     muscles, _ = load_parameters(params, robot)
-    stimulation = (
-        robot_test_stimulation(robot, frequency, lag_deg)
-        if recorded is None
-        else RecordedEMG.from_csv(recorded, n_joints=robot.n_joints)
-    )
+    fitted_with = None if lag_deg is not None else fitted_emg_wave_speed(params)
+    if recorded is not None:
+        stimulation = RecordedEMG.from_csv(recorded, n_joints=robot.n_joints)
+    elif fitted_with is not None:
+        stimulation = ReconstructedEMG.for_robot(robot, fitted_with, frequency=frequency)
+    else:
+        lag = defaults.LAG_PER_JOINT_DEG if lag_deg is None else lag_deg
+        stimulation = robot_test_stimulation(robot, frequency, lag)
     wave = None
     if mode == "pd":
         target = thesis_target()
@@ -204,7 +214,7 @@ def robot_run(
     mode: ModeOption = "muscle",
     params: ParamsOption = "robot-test",
     frequency: FrequencyOption = defaults.FREQUENCY,
-    lag_per_joint: LagOption = defaults.LAG_PER_JOINT_DEG,
+    lag_per_joint: LagOption = None,
     period: PeriodOption = defaults.PERIOD_S,
     duration: DurationOption = 10.0,
     read: ReadOption = "broadcast",
@@ -251,7 +261,7 @@ def robot_emulate(
     mode: ModeOption = "muscle",
     params: ParamsOption = "robot-test",
     frequency: FrequencyOption = defaults.FREQUENCY,
-    lag_per_joint: LagOption = defaults.LAG_PER_JOINT_DEG,
+    lag_per_joint: LagOption = None,
     period: PeriodOption = defaults.PERIOD_S,
     duration: DurationOption = 10.0,
     read: ReadOption = "broadcast",

@@ -11,7 +11,6 @@ from rich.table import Table
 
 from salamuscle.cli.app import (
     AnimationOption,
-    EmgWaveSpeedOption,
     MomentArmOption,
     NoTailOption,
     OverwriteOption,
@@ -52,7 +51,15 @@ def swim(
     transient: Annotated[float, typer.Option(help="Time left out of the analysis (s).")] = 5.0,
     water_option: WaterOption = None,
     moment_arm: MomentArmOption = "thesis",
-    emg_wave_speed: EmgWaveSpeedOption = 1.0,
+    emg_wave_speed: Annotated[
+        float | None,
+        typer.Option(
+            help="Speed of the reconstructed EMG's wave from head to tail, BL per cycle "
+            "(allowed 0.2-20, docs/timing.md). Default: the one the parameter set was fitted "
+            "with (its file's emg_wave_speed), else 1, the thesis' assumed one cycle of lag "
+            "per body length."
+        ),
+    ] = None,
     w: Annotated[
         float | None,
         typer.Option(help="Force-length width w (default: the robot's, thesis eq. 3.4)."),
@@ -70,12 +77,16 @@ def swim(
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from salamuscle.io.parameter_file import load_parameters
+    from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
+    from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
     from salamuscle.model.target import target_from_csv
     from salamuscle.swim import prepare_swim, run_swim
 
     body = morphology.load_robot(robot, tail=not no_tail)
     muscles, source = load_parameters(params, body) if params else (None, "given")
+    if emg_wave_speed is None:
+        fitted_with = fitted_emg_wave_speed(params) if params else None
+        emg_wave_speed = DEFAULT_EMG_WAVE_SPEED if fitted_with is None else fitted_with
     setup = prepare_swim(
         body,
         muscles,

@@ -328,4 +328,4 @@ def export_parameters(store: RunStore, name: str, path: str | Path) -> Path:
         f"{'' if config.tail else ' without tail'}, space {config.space}, "
         f"{config.frequency:g} Hz, EMG wave {config.emg_wave_speed:g} BL/cycle"
     )
-    return write_parameters(params, path, comment=comment)
+    return write_parameters(params, path, comment=comment, emg_wave_speed=config.emg_wave_speed)

@@ -10,6 +10,8 @@
                                 # 0: the thesis' rigid muscle; `salamuscle.model.tendon`)
     fast_fraction = [...]       # share of F_max in fast fibres, optional (left out: one
                                 # fibre population, the thesis'; docs/model.md)
+    emg_wave_speed = 1.0        # BL per cycle, optional: the reconstructed EMG the set was
+                                # fitted with; swims and the robot drive the set with it
 
 `salamuscle swim --params FILE` reads it; fitting runs export the same format. Named sets
 ship with the package (`NAMED_SETS`): ``fitted``, a fit of the salamander robot with its
@@ -28,18 +30,23 @@ import numpy as np
 from salamuscle.base import tomlfile
 from salamuscle.base.errors import InputError
 from salamuscle.model import morphology
+from salamuscle.model.emg import check_emg_wave_speed
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import MuscleParameters
 
 KEYS = {"f_max", "l_opt", "r", "time_lag"}
 OPTIONAL_KEYS = {"tissue_stiffness", "tissue_damping", "tendon_ratio", "fast_fraction"}
+# What the set was fitted with beside the muscles: the stimulation, which a swim or the
+# robot needs to drive the set as its fit did.
+STIMULATION_KEYS = {"emg_wave_speed"}
 
 
 @dataclass(frozen=True)
 class NamedSet:
     """A parameter set that ships with the package: made for the robot preset ``robot``
     (with its tail or not) at ``frequency`` Hz (None: for any robot and frequency), read
-    from the packaged TOML ``file`` (None: the same values on every joint)."""
+    from the packaged TOML ``file`` (None: the same values on every joint); the file says
+    the EMG wave speed it was fitted with (`fitted_emg_wave_speed`)."""
 
     name: str
     description: str
@@ -109,12 +116,33 @@ def load_parameters(spec: str | Path, robot: Robot) -> tuple[MuscleParameters, s
     return read_parameters(spec, robot.n_joints), str(spec)
 
 
+def fitted_emg_wave_speed(spec: str | Path) -> float | None:
+    """The speed (BL per cycle) of the reconstructed EMG that the named set or parameter
+    file ``spec`` was fitted with, None where it says none (the robot-test muscles; a file
+    written before fits recorded it)."""
+    if str(spec) in NAMED_SETS:
+        named = NAMED_SETS[str(spec)]
+        if named.file is None:
+            return None
+        resource = resources.files("salamuscle.reference").joinpath("data", named.file)
+        with resources.as_file(resource) as path:
+            return fitted_emg_wave_speed(path)
+    data = tomlfile.load(spec)
+    if "emg_wave_speed" not in data:
+        return None
+    speed = tomlfile.number(str(spec), "emg_wave_speed", data["emg_wave_speed"])
+    try:
+        return check_emg_wave_speed(speed)
+    except InputError as error:
+        raise InputError(f"{spec}: {error}") from None
+
+
 def read_parameters(path: str | Path, n_joints: int) -> MuscleParameters:
     """One set of muscle parameters from ``path`` for a robot of ``n_joints`` joints;
     an unknown or missing key, a wrong count or a bad value is refused in one sentence."""
     where = str(path)
     data = tomlfile.load(path)
-    tomlfile.check_keys(where, data, KEYS | OPTIONAL_KEYS, KEYS)
+    tomlfile.check_keys(where, data, KEYS | OPTIONAL_KEYS | STIMULATION_KEYS, KEYS)
     arrays = {
         key: np.array([tomlfile.numbers(where, key, data[key], n_joints)])
         for key in ("f_max", "l_opt", "r", *sorted(OPTIONAL_KEYS))
@@ -128,10 +156,15 @@ def read_parameters(path: str | Path, n_joints: int) -> MuscleParameters:
 
 
 def write_parameters(
-    params: MuscleParameters, path: str | Path, set_index: int = 0, comment: str = ""
+    params: MuscleParameters,
+    path: str | Path,
+    set_index: int = 0,
+    comment: str = "",
+    emg_wave_speed: float | None = None,
 ) -> Path:
-    """Write set ``set_index`` of ``params`` in the format `read_parameters` reads. Values
-    are written with 17 significant digits, so they read back exactly."""
+    """Write set ``set_index`` of ``params`` in the format `read_parameters` reads, with the
+    ``emg_wave_speed`` (BL per cycle) it was fitted with where given. Values are written
+    with 17 significant digits, so they read back exactly."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
 
@@ -154,5 +187,8 @@ def write_parameters(
         lines.append(f"tendon_ratio = {row(params.tendon_ratio[set_index])}")
     if params.has_fibre_types:
         lines.append(f"fast_fraction = {row(params.fast_fraction[set_index])}")
+    if emg_wave_speed is not None:
+        speed = check_emg_wave_speed(emg_wave_speed)
+        lines.append(f"emg_wave_speed = {speed:.17g}  # BL per cycle, the fit's EMG")
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
