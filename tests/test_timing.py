@@ -169,3 +169,21 @@ def test_a_swims_metrics_json_is_the_python_analysis(tmp_path):
     assert written["timing_side"] == "left"
     page = (tmp_path / "swim" / "report.html").read_text()
     assert "<h2>Timing</h2>" in page and "Wardle and Videler 1993" in page
+
+
+def test_a_cycle_with_two_runs_is_timed_by_its_main_burst_from_its_own_peak():
+    """Issue 24: with a small run before the main burst (as an inverse gives), the onset was
+    the small run's (the first crossing of 5 % of the window's peak): +0.38 cycle read for a
+    main burst at +0.08. Now the cycle's main burst counts, measured from its own peak."""
+    t, length, _, theta, longest, _ = _known_wave(POSITIONS, K_BEND, K_EMG, START, DUTY)
+    main_start, small_start, small_duty = 0.40, 0.05, 0.12
+    u = np.zeros_like(length)
+    for start, duty, peak in ((small_start, small_duty, 0.25), (main_start, DUTY, 0.9)):
+        s = np.mod(F * t[:, None] - start, 1.0)
+        burst = np.where(s < duty, peak * np.sin(np.pi * np.minimum(s, duty) / duty), 0.0)
+        u[:, :, LEFT] = np.maximum(u[:, :, LEFT], burst)
+    timing = analysis.activation_timing(t, length, u, theta, POSITIONS, F)
+    expected_on = analysis.wrap_cycles(main_start + EDGE * DUTY - longest)
+    np.testing.assert_allclose(timing.onset_phase, expected_on, atol=2e-3)
+    burst = DUTY * (1 - 2 * EDGE)  # its own 5 % edges, not the small run's end
+    np.testing.assert_allclose(timing.offset_phase - timing.onset_phase, burst, atol=2e-3)

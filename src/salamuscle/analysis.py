@@ -369,29 +369,49 @@ def _cycle_peaks(time: np.ndarray, signal: np.ndarray, starts: np.ndarray, perio
 
 
 def _burst_edges(time: np.ndarray, u: np.ndarray, threshold: float, starts, period):
-    """Onset and offset instants (s) of each column's first burst starting (ending) in each
-    cycle, (n_cycles, n): where ``u`` crosses ``threshold`` of its peak, interpolated
-    linearly between the samples."""
+    """Onset and offset instants (s) of each column's main burst in each cycle, (n_cycles,
+    n): of the bursts that start in the cycle, the one with the highest peak. A burst is a
+    run above ``threshold`` of the column's peak, and is measured from its own peak: its
+    onset and offset are where ``u`` crosses ``threshold`` of that burst's peak, walking
+    out from the peak, interpolated linearly between the samples. A run cut by the record's
+    start or end has no peak of its own to measure from and is left out. A small run before
+    the main one (as an inverse's stimulation has) thus neither stands for the cycle nor
+    moves its onset."""
     onset = np.full((starts.size, u.shape[1]), np.nan)
     offset = np.full_like(onset, np.nan)
-    dt = np.diff(time)
+    n_t = time.size
     for j in range(u.shape[1]):
-        level = threshold * u[:, j].max()
-        if not level > 0:
+        x = u[:, j]
+        if not x.max() > 0:
             continue
-        before, after = u[:-1, j], u[1:, j]
-        rising = (after > level) & ~(before > level)
-        falling = ~(after > level) & (before > level)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            fraction = (level - before) / (after - before)
-        rises = (time[:-1] + fraction * dt)[rising]
-        falls = (time[:-1] + fraction * dt)[falling]
+        above = np.concatenate([[False], x > threshold * x.max(), [False]])
+        change = np.flatnonzero(np.diff(above.astype(np.int8)))
+        runs = []  # (onset, offset, peak) of each run
+        for first, stop in zip(change[::2], change[1::2], strict=True):
+            if first == 0 or stop == n_t:
+                continue  # cut by the record: its peak may lie outside it
+            k = first + int(np.argmax(x[first:stop]))
+            level = threshold * x[k]
+            i = k
+            while i > 0 and x[i - 1] > level:
+                i -= 1
+            m = k
+            while m < n_t - 1 and x[m + 1] > level:
+                m += 1
+            on = np.nan if i == 0 else _crossing(time, x, i - 1, level)
+            off = np.nan if m == n_t - 1 else _crossing(time, x, m, level)
+            runs.append((on, off, x[k]))
         for c, t0 in enumerate(starts):
-            for out, instants in ((onset, rises), (offset, falls)):
-                found = instants[(instants >= t0) & (instants < t0 + period)]
-                if found.size:
-                    out[c, j] = found[0]
+            inside = [r for r in runs if t0 <= r[0] < t0 + period]
+            if inside:
+                onset[c, j], offset[c, j], _ = max(inside, key=lambda r: r[2])
     return onset, offset
+
+
+def _crossing(time: np.ndarray, x: np.ndarray, i: int, level: float) -> float:
+    """The instant (s) where ``x`` passes ``level`` between samples ``i`` and ``i + 1``."""
+    fraction = (level - x[i]) / (x[i + 1] - x[i])
+    return float(time[i] + fraction * (time[i + 1] - time[i]))
 
 
 def activation_timing(

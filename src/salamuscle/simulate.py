@@ -764,8 +764,9 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float, 
     """(kind, onsets, duty, amplitude, frequency, table, table_t0) for the engine. A table
     (recorded or sampled stimulation) is sampled on the step grid from ``table_t0`` =
     -``max_lag`` (rounded up to a step) to the end, so that every set's delayed time
-    t - time_lag falls inside it: a recorded EMG repeats, a sampled stimulation is zero
-    before its first sample."""
+    t - time_lag falls inside it: a recorded EMG repeats (its first sample at t = 0, its
+    period t_last - t_first), a sampled stimulation plays its first sample at t = 0 and is
+    zero before it."""
     na = robot.n_joints
     empty = np.zeros((1, na, 2))
     if mode != "muscle":  # passive muscles, or joints driven without them

@@ -60,7 +60,7 @@ class Water:
     broadside); C_t = 0.075 for modules (lambda_t = 0.2 N s^2/m^2, the middle of the
     plugin's 0.1-0.3) and 0.01 for the thin tail plates (turbulent skin friction on two sides).
     ``reactive`` (in [0, 1]) scales Lighthill's tail-tip reactive force: 0 leaves it out, 1
-    is the theory's full value; docs/water.md says why the default is what it is.
+    is the theory's full value; docs/water-validation.md says why the default is off.
     """
 
     density: float = WATER_DENSITY
