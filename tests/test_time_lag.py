@@ -100,7 +100,11 @@ def test_the_timing_analysis_sees_the_stimulation_that_drove_the_muscles():
         expected = expected + np.arcsin(0.05) / np.pi * PATTERN.duty_cycles
         found = f * (timing.onset - timing.cycle_start[:, None])
         gap = np.mod(found - expected + 0.5, 1.0) - 0.5
-        assert np.abs(gap).max() < 3e-3  # the 2 ms recording interval, in cycles
+        assert np.nanmax(np.abs(gap)) < 3e-3  # the 2 ms recording interval, in cycles
+        # Only a burst still rising when the window ends (its peak unseen) is left out.
+        start = np.mod(PATTERN.onset_cycles[:, LEFT] + f * shift, 1.0)
+        peak = timing.cycle_start[:, None] + (start + 0.5 * PATTERN.duty_cycles) / f
+        assert (np.isnan(found) == (peak > traj.time[-1])).all()
 
 
 def test_a_stimulation_of_the_wrong_shape_is_refused():

@@ -373,8 +373,9 @@ def _burst_edges(time: np.ndarray, u: np.ndarray, threshold: float, starts, peri
     n): of the bursts that start in the cycle, the one with the highest peak. A burst is a
     run above ``threshold`` of the column's peak, and is measured from its own peak: its
     onset and offset are where ``u`` crosses ``threshold`` of that burst's peak, walking
-    out from the peak, interpolated linearly between the samples. A run cut by the record's
-    start or end has no peak of its own to measure from and is left out. A small run before
+    out from the peak, interpolated linearly between the samples (NaN where the record ends
+    first). A run whose highest sample is the record's first or last was cut before its
+    peak, has no peak of its own to measure from, and is left out. A small run before
     the main one (as an inverse's stimulation has) thus neither stands for the cycle nor
     moves its onset."""
     onset = np.full((starts.size, u.shape[1]), np.nan)
@@ -388,9 +389,9 @@ def _burst_edges(time: np.ndarray, u: np.ndarray, threshold: float, starts, peri
         change = np.flatnonzero(np.diff(above.astype(np.int8)))
         runs = []  # (onset, offset, peak) of each run
         for first, stop in zip(change[::2], change[1::2], strict=True):
-            if first == 0 or stop == n_t:
-                continue  # cut by the record: its peak may lie outside it
             k = first + int(np.argmax(x[first:stop]))
+            if k in (0, n_t - 1):
+                continue  # cut by the record before its peak
             level = threshold * x[k]
             i = k
             while i > 0 and x[i - 1] > level:
