@@ -121,6 +121,10 @@ class StopFlag:
         return 128 + int(self.received)
 
 
+# What a command interrupted by the user says: it writes its files only once complete.
+INTERRUPTED = "interrupted; the output folder was left as it was."
+
+
 def clean_errors(command):
     """Print an `InputError` as one sentence and exit 2, without a traceback; Ctrl-C exits
     130 (commands write their files only once complete)."""
@@ -133,7 +137,7 @@ def clean_errors(command):
             errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
             raise typer.Exit(2) from None
         except KeyboardInterrupt:
-            errors.print("interrupted; the output folder was left as it was.", highlight=False)
+            errors.print(INTERRUPTED, highlight=False)
             raise typer.Exit(130) from None
 
     return wrapper

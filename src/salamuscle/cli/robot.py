@@ -14,6 +14,7 @@ from rich.table import Table
 
 from salamuscle.base.errors import InputError
 from salamuscle.cli.app import (
+    INTERRUPTED,
     AnimationOption,
     NoTailOption,
     OverwriteOption,
@@ -193,7 +194,7 @@ def _exit_if_stopped(stop: StopFlag) -> None:
     """After a run a signal ended: nothing more is written, and the status is the signal's
     (130 for Ctrl-C, 143 for SIGTERM)."""
     if stop.requested:
-        errors.print("interrupted; the output folder was left as it was.", highlight=False)
+        errors.print(INTERRUPTED, highlight=False)
         raise typer.Exit(stop.exit_status)
 
 

@@ -70,9 +70,13 @@ class NamedSet:
                 f"{'' if self.tail else ' without tail'}, not {robot.name!r}; give --params "
                 "robot-test or a file."
             )
-        resource = resources.files("salamuscle.reference").joinpath("data", self.file)
-        with resources.as_file(resource) as path:
+        with self.packaged_file() as path:
             return read_parameters(path, robot.n_joints)
+
+    def packaged_file(self):
+        """A context giving the path of the set's packaged TOML file."""
+        resource = resources.files("salamuscle.reference").joinpath("data", self.file)
+        return resources.as_file(resource)
 
 
 NAMED_SETS = {
@@ -124,8 +128,7 @@ def fitted_emg_wave_speed(spec: str | Path) -> float | None:
         named = NAMED_SETS[str(spec)]
         if named.file is None:
             return None
-        resource = resources.files("salamuscle.reference").joinpath("data", named.file)
-        with resources.as_file(resource) as path:
+        with named.packaged_file() as path:
             return fitted_emg_wave_speed(path)
     data = tomlfile.load(spec)
     if "emg_wave_speed" not in data:
