@@ -50,5 +50,6 @@ def trajectory(robot, time, joint_angles, points, frequency=1.0, ok=None):
         stop_time=np.zeros((n_sets, n_joints)),
         angle_range=np.stack([joint_angles.min(axis=1), joint_angles.max(axis=1)], axis=-1),
         ok=np.ones(n_sets, dtype=bool) if ok is None else ok,
+        step_oscillation=np.zeros(n_sets),
         inputs=inputs,
     )

@@ -109,6 +109,7 @@ def test_robot_from_toml(tmp_path):
         (('kind = "body"', 'kind = "body"\nlegs = 2'), "unknown key 'legs'"),
         (("density = 1000", ""), "missing key 'density'"),
         (("mass = 0.2\n[[modules]]", 'mass = "heavy"\n[[modules]]'), "mass must be a number"),
+        (('name = "eel"', 'name = "eel"\nstep = 0.0'), "step must be > 0 s"),
     ],
 )
 def test_inconsistent_toml_robots_are_refused(tmp_path, edit, message):
@@ -116,6 +117,18 @@ def test_inconsistent_toml_robots_are_refused(tmp_path, edit, message):
     path.write_text(ROBOT_TOML.replace(*edit, 1))
     with pytest.raises(InputError, match=message):
         morphology.robot_from_toml(path)
+
+
+def test_a_body_carries_its_own_step(tmp_path):
+    # Only the bodies the convergence study found too fine for 2 ms carry a step, and it
+    # survives taking the tail off (docs/engine.md, "Steps per preset").
+    assert morphology.preset("salamander").step is None
+    assert morphology.preset("realistic-30").step == morphology.REALISTIC_30_STEP
+    assert morphology.preset("realistic-30", tail=False).step == morphology.REALISTIC_30_STEP
+    assert morphology.preset("fish").step == morphology.FISH_STEP
+    path = tmp_path / "eel.toml"
+    path.write_text(ROBOT_TOML.replace('name = "eel"', 'name = "eel"\nstep = 0.0005', 1))
+    assert morphology.robot_from_toml(path).step == 0.0005
 
 
 def test_unreadable_toml(tmp_path):

@@ -155,7 +155,11 @@ def _params(n=8, extra="", drop=None):
         ([], _params(extra=f"tissue_stiffness = [{'500, ' * 7}1]\n"), "tissue_stiffness must"),
         ([], _params(extra=f"fast_fraction = [{'0.5, ' * 7}1.5]\n"), "fast_fraction must lie in"),
         # Stable at 2 ms, but amplitudes 21 % off those at 1 ms: the step's numbers.
-        (["--robot", "realistic-30", "--duration", "3", "--transient", "1"], None, "depends on"),
+        (
+            ["--robot", "realistic-30", "--dt", "0.002", "--duration", "3", "--transient", "1"],
+            None,
+            "depends on",
+        ),
     ],
 )
 def test_bad_input_exits_2_with_one_sentence_and_writes_nothing(tmp_path, args, params, message):
@@ -270,3 +274,23 @@ def test_a_swim_that_meets_a_stop_says_so_everywhere(tmp_path):
     assert metrics["stop_time_s"][0] > 0.1
     assert any("mechanical stop" in note for note in metrics["limit_warnings"])
     assert "Warning: " in (out / "report.html").read_text()
+
+
+def test_a_body_with_its_own_step_swims_at_it_unless_told():
+    robot = morphology.preset("realistic-30")
+    assert prepare_swim(robot, animation=False).dt == morphology.REALISTIC_30_STEP
+    assert prepare_swim(robot, animation=False, dt=1e-3).dt == 1e-3
+    assert prepare_swim(morphology.preset("salamander"), animation=False).dt == 2e-3
+    traj = salamuscle.simulate(robot, duration=0.01, record_interval=0.005)
+    assert traj.dt == morphology.REALISTIC_30_STEP
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", list(morphology.PRESETS))
+def test_every_preset_passes_the_step_check_at_its_default_step(name, tmp_path):
+    # The swim's own check (speed and amplitudes within 3 % at half the step), on the
+    # muscles swim gives each preset: what "Steps per preset" in docs/engine.md promises.
+    result = run("swim", "--robot", name, "--no-animation", "--out", str(tmp_path / name))
+    assert result.returncode == 0, result.stderr
+    if morphology.preset(name).step is not None:
+        assert "swims at its own step" in result.stdout

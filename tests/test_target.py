@@ -195,14 +195,14 @@ def test_fit_and_swim_score_the_30_segment_model_alike(tmp_path):
     space = thesis_space("full", robot)
     unit = np.full((1, space.dimension), 0.5)
     params = space.decode(unit)
-    # At 2 ms the model blows up; at 0.5 ms BDF2 stays finite but is not accurate
-    # (docs/fitting.md), which the swim's step check says. Fit and swim must still agree.
+    # Fit and swim at one step must agree, even at a step coarser than the model's own
+    # 0.25 ms (docs/engine.md, "Steps per preset"). The fit below searches at 0.125 ms: at
+    # 0.5 ms random Full-box sets of this model oscillate at the step rate (joint rates of
+    # 85-211 rad/s against 18-63 at 0.125 ms), and are scored as failed.
     objective = Objective(
         robot, space, thesis_target(), duration=1.5, transient=0.5, dt=5e-4, integrator="bdf2"
     )
     options = {"transient": 0.5, "animation": False}
-    with pytest.raises(InputError, match="depends on its step"):
-        simulate_swim(prepare_swim(robot, params, 1.0, 1.5, 5e-4, **options))
     setup = prepare_swim(robot, params, 1.0, 1.5, 5e-4, **options, step_check=False)
     np.testing.assert_array_equal(setup.target.amplitude_rad, objective.target.amplitude_rad)
     assert setup.target.n_joints == 29
@@ -211,7 +211,7 @@ def test_fit_and_swim_score_the_30_segment_model_alike(tmp_path):
     assert swum.error == pytest.approx(objective.evaluate(unit).error[0], rel=1e-12)
     result = run(
         "fit", "--robot", "realistic-30", "--population", "2", "--iterations", "1",
-        "--duration", "1.5", "--transient", "0.5", "--dt", "0.0005", "--integrator", "bdf2",
+        "--duration", "1.5", "--transient", "0.5", "--dt", "0.000125", "--integrator", "bdf2",
         "--store", tmp_path / "s.sqlite",
     )  # fmt: skip
     assert result.returncode == 0, result.stderr

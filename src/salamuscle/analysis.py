@@ -70,14 +70,15 @@ def trajectory_error(
     frequency: float | None = None,
 ) -> np.ndarray:
     """The fitting error (`kinematic_error`) of every set of ``trajectory`` over its
-    analysis window, (P,); infinite for a set that did not stay finite. The one place the
+    analysis window, (P,); infinite for a set that did not stay finite or that oscillated
+    at the step rate (`Trajectory.rang`: its angles are the integrator's). The one place the
     error of a simulated swim is computed: the fitting objective, `analyse` and so the
     swim's metrics all call it. ``frequency`` (Hz) defaults to the trajectory's."""
     f = swimming_frequency(trajectory, frequency)
     window = analysis_window(trajectory.time, f, transient)
     angles = trajectory.actuated_angles[:, window]
     error = kinematic_error(angles, trajectory.time[window], target, f)
-    return np.where(trajectory.ok, error, np.inf)
+    return np.where(trajectory.ok & ~trajectory.rang, error, np.inf)
 
 
 def swimming_frequency(trajectory, frequency: float | None = None) -> float:

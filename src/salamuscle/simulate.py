@@ -29,6 +29,10 @@ from salamuscle.model.wave import JointWave
 DEFAULT_DT = 2e-3  # s; chosen from the convergence study in docs/engine.md
 DEFAULT_INTEGRATOR = "bdf2"
 DEFAULT_RECORD_INTERVAL = 0.01  # s
+# A run of zigzag steps this long (s) is an oscillation of the integrator: the locked
+# sawtooth of issue 21 lasts the whole run; swims that converge zigzag for at most 0.2 s
+# after a start on moving angles, and the Full box's sets at 2 ms for 17 steps (docs/engine.md).
+RINGING_TIME = 0.5
 INTEGRATORS = {
     "extrapolated": engine.INTEGRATOR_EXTRAPOLATED,
     "euler": engine.INTEGRATOR_EULER,
@@ -94,7 +98,10 @@ class Trajectory:
     ``stop_time`` (P, n_joints_all) s spent beyond the joint's mechanical stop and
     ``angle_range`` (P, n_joints_all, 2) the smallest and largest joint angle (rad), both
     NaN for a set that did not stay finite. ``ok`` (P,) False where a set's state stopped
-    being finite.
+    being finite. ``step_oscillation`` (P,) s: the longest run of steps in which a joint's
+    rate zigzagged at the step rate (NaN where not watched); `rang` flags the sets whose
+    run makes an oscillation of the integrator, whose numbers are the step's, not the
+    body's (docs/engine.md, "The force-velocity kink").
     """
 
     time: np.ndarray
@@ -114,6 +121,7 @@ class Trajectory:
     stop_time: np.ndarray
     angle_range: np.ndarray
     ok: np.ndarray
+    step_oscillation: np.ndarray
     inputs: SimulationInputs
 
     # The per-set arrays, in field order (all but time and inputs).
@@ -121,7 +129,7 @@ class Trajectory:
         (
             "head_pose head_velocity joint_angles joint_velocities points stimulation "
             "activation muscle_length muscle_velocity muscle_force joint_torque energy_rate "
-            "energy stop_time angle_range ok"
+            "energy stop_time angle_range ok step_oscillation"
         ).split()
     )
 
@@ -145,6 +153,12 @@ class Trajectory:
     @property
     def n_sets(self) -> int:
         return self.ok.shape[0]
+
+    @property
+    def rang(self) -> np.ndarray:
+        """(P,) True where a set's rates zigzagged at the step rate for `RINGING_TIME` in a
+        row or longer: an oscillation of the integrator."""
+        return self.step_oscillation >= RINGING_TIME
 
     @property
     def n_actuated(self) -> int:
@@ -297,12 +311,19 @@ def _per_set(name: str, value, n_sets: int, width: int, unit: str) -> np.ndarray
     return np.ascontiguousarray(np.broadcast_to(arr, (n_sets, width)), dtype=float)
 
 
+def default_step(robot: Robot) -> float:
+    """The integration step (s) a swim of ``robot`` takes unless told: the robot's own
+    (`Robot.step`, where the engine's default is too coarse for its body), else
+    `DEFAULT_DT`."""
+    return DEFAULT_DT if robot.step is None else robot.step
+
+
 def simulate(
     robot: Robot,
     params: MuscleParameters | None = None,
     stimulation: ReconstructedEMG | RecordedEMG | Stimulation | None = None,
     duration: float = 10.0,
-    dt: float = DEFAULT_DT,
+    dt: float | None = None,
     *,
     mode: str = "muscle",
     water: Water | None = None,
@@ -327,7 +348,8 @@ def simulate(
     integrator: str = DEFAULT_INTEGRATOR,
     moment_arm: str = "thesis",
 ) -> Trajectory:
-    """Simulate ``robot`` swimming for ``duration`` s with steps of ``dt`` s.
+    """Simulate ``robot`` swimming for ``duration`` s with steps of ``dt`` s (default:
+    `default_step`, 2 ms unless the robot needs its own).
 
     ``mode``: ``"muscle"`` (stimulation -> muscles -> torques; default stimulation the
     reconstructed EMG at 1 Hz), ``"passive"`` (muscles present but never stimulated),
@@ -363,7 +385,7 @@ def simulate(
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
     water = Water() if water is None else water
     duration = float(validation.positive("duration", duration, " s"))
-    dt = float(validation.positive("dt", dt, " s"))
+    dt = float(validation.positive("dt", default_step(robot) if dt is None else dt, " s"))
     if dt > duration:
         raise InputError(f"dt ({dt:g} s) must not exceed the duration ({duration:g} s).")
     n_steps = round(duration / dt)
@@ -512,6 +534,7 @@ def simulate(
         stop_time=out["stop_time"],
         angle_range=out["angle_range"],
         ok=out["ok"],
+        step_oscillation=out["step_oscillation"],
         inputs=inputs,
     )
 
@@ -578,6 +601,7 @@ class EngineCall:
             "stop_time": np.zeros((n_sets, nj)),
             "angle_range": np.zeros((n_sets, nj, 2)),
             "ok": np.zeros(n_sets, dtype=np.bool_),
+            "step_oscillation": np.zeros(n_sets),
         }
         iset = self.iset.copy()
         iset[batch.I_N_STEPS] = n_steps
@@ -614,6 +638,7 @@ class EngineCall:
             out["stop_time"],
             out["angle_range"],
             out["ok"],
+            out["step_oscillation"],
         )
         return out
 

@@ -29,7 +29,7 @@ from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.target import Target, target_for_robot, thesis_target
 from salamuscle.model.water import Water, link_hydrodynamics
 from salamuscle.reference import published_emg_timing
-from salamuscle.simulate import DEFAULT_DT, Trajectory, simulate
+from salamuscle.simulate import DEFAULT_DT, Trajectory, default_step, simulate
 
 RESULT_MARKER = "metrics.json"  # a folder holding it holds a swim result
 # A swim whose speed or amplitudes move by more than this (relative) when its step halves
@@ -75,7 +75,7 @@ def prepare_swim(
     params: MuscleParameters | None = None,
     frequency: float = 1.0,
     duration: float = analysis.DEFAULT_DURATION,
-    dt: float = DEFAULT_DT,
+    dt: float | None = None,
     water: Water | None = None,
     target: Target | None = None,
     transient: float = analysis.DEFAULT_TRANSIENT,
@@ -91,7 +91,8 @@ def prepare_swim(
     salamander robot with its tail at 1 Hz, the thesis' robot-test muscles elsewhere. The
     force-length width w is the robot's rescaled one (thesis eq. 3.4) unless given. The
     reconstructed EMG's wave travels ``emg_wave_speed`` BL per cycle (built as the fitting
-    objective builds it, `ReconstructedEMG.for_robot`)."""
+    objective builds it, `ReconstructedEMG.for_robot`). ``dt`` defaults to the robot's
+    step (`salamuscle.simulate.default_step`)."""
     if params is None:
         named = default_set(robot, float(validation.positive("frequency", frequency, " Hz")))
         params, params_source = named.parameters(robot), named.name
@@ -103,7 +104,7 @@ def prepare_swim(
             f"but robot {robot.name!r} has {robot.n_joints}."
         )
     duration = float(validation.positive("duration", duration, " s"))
-    dt = float(validation.positive("dt", dt, " s"))
+    dt = float(validation.positive("dt", default_step(robot) if dt is None else dt, " s"))
     transient = float(validation.at_least("transient", transient, 0.0, " s"))
     stimulation = ReconstructedEMG.for_robot(robot, emg_wave_speed, frequency=frequency)
     check_time_lag(params.time_lag[0], frequency)
@@ -210,6 +211,11 @@ def simulate_swim(
 def _simulate(setup: SwimSetup, progress: Callable[[str], None]) -> Trajectory:
     progress("simulating")
     traj = _run(setup, setup.dt)
+    if traj.ok[0] and traj.rang[0]:
+        raise InputError(
+            f"the swim oscillated at the step rate for {traj.step_oscillation[0]:.3g} s at dt "
+            f"{setup.dt * 1e3:g} ms: its numbers would be the integrator's; try a smaller --dt."
+        )
     if setup.step_check and traj.ok[0]:
         progress("checking the step")
         check_step(setup, traj)

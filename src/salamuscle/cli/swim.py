@@ -32,7 +32,13 @@ def swim(
     no_tail: NoTailOption = False,
     frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
     duration: Annotated[float, typer.Option(help="Simulated time (s).")] = 10.0,
-    dt: Annotated[float, typer.Option(help="Integration step (s).")] = DEFAULT_DT,
+    dt: Annotated[
+        float | None,
+        typer.Option(
+            help=f"Integration step (s); default {DEFAULT_DT:g}, or the robot's own where its "
+            "body needs a finer one (realistic-30: 0.00025, fish: 0.001; docs/engine.md)."
+        ),
+    ] = None,
     params: Annotated[
         str | None,
         typer.Option(
@@ -103,6 +109,13 @@ def swim(
         emg_wave_speed,
         step_check,
     )
+    if dt is None and body.step is not None:
+        console.print(
+            f"robot {body.name!r} swims at its own step, {body.step * 1e3:g} ms: the engine's "
+            f"{DEFAULT_DT * 1e3:g} ms is too coarse for its body (docs/engine.md, "
+            "'Steps per preset').",
+            highlight=False,
+        )
     columns = (SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn())
     with Progress(*columns, console=console, transient=not console.is_terminal) as bar:
         task = bar.add_task("starting (the first run compiles the engine, a minute or two)")

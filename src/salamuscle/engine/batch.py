@@ -52,6 +52,7 @@ from salamuscle.engine.lanes import (
     BASE_ACC,
     BLOCK,
     DAMP,
+    END,
     ENERGY,
     ENERGY_RATE,
     F_MAX,
@@ -73,16 +74,23 @@ from salamuscle.engine.lanes import (
     L_SMOOTH,
     L_WAS_SMOOTH,
     L_WEIGHT,
+    L_ZIG_LONGEST,
+    L_ZIG_RUN,
+    L_ZIGGED,
     LANE_ROWS,
     LANES,
     LENGTH,
     LENGTH_PREV,
+    MID,
     MTU_A,
     MTU_B,
     MTU_L_EV,
+    NEW,
     POINT_X,
     POINT_Y,
+    PREV,
     QDD_PRESCRIBED,
+    START,
     STIFF,
     STIM,
     STOP_TIME,
@@ -109,6 +117,8 @@ from salamuscle.engine.lanes import (
     VELOCITY,
     WAVE_AMP,
     WAVE_PHASE,
+    ZIG_D,
+    ZIG_V,
     at,
     lane_at,
     new_arena,
@@ -171,11 +181,6 @@ EXTRAPOLATION_TOLERANCE = 0.02
 # Largest gap between a BDF2 step's result and its extrapolated state, in the same units,
 # for which the next step is BDF2 again.
 BDF2_TOLERANCE = 0.5
-# State slots (rows `THETA`, `THETAD`, `ACT`, `BASE`, `VB` + slot). START holds y_n and
-# PREV y_{n-1}; a stage writes NEW. Extrapolation: the full step lands in NEW, the half
-# steps in MID then END. BDF2: MID holds the extrapolated state y*, END the history
-# combination (q_hat, v_hat).
-START, NEW, MID, END, PREV = range(5)
 # Columns of a stage: the slot forces are evaluated at, the slot the update starts from
 # (q_hat, v_hat), the slot written, the activation's source slot; then, as fractions of dt,
 # beta, the times of evaluation, of the stimulation that drives the activation and of the
@@ -538,6 +543,33 @@ def _watch_limits(arena, joints, nj, dt):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _watch_oscillation(arena, lane, nj):
+    """Count the steps in which some joint's rate zigzags at the step rate: its change over
+    the step reverses the last one's and the second difference exceeds `BDF2_TOLERANCE`
+    (1 + |rate|), the restart guard's measure; keep each lane's longest run of such steps
+    (`L_ZIG_LONGEST`). A crossing of the force-velocity kink or a stop engaging zigzags for
+    a few steps; a run that lasts (`salamuscle.simulate.RINGING_TIME`) is an oscillation of
+    the integrator, not of the body."""
+    for b in range(LANES):
+        lane[lane_at(L_ZIG_RUN) + b] += 1.0
+        lane[lane_at(L_ZIGGED) + b] = 0.0
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            v_new = arena[at(i, THETAD + START) + b]
+            change = v_new - arena[at(i, ZIG_V) + b]
+            last = arena[at(i, ZIG_D) + b]
+            zig = change * last < 0.0 and abs(change - last) > BDF2_TOLERANCE * (1.0 + abs(v_new))
+            lane[lane_at(L_ZIGGED) + b] = 1.0 if zig else lane[lane_at(L_ZIGGED) + b]
+            arena[at(i, ZIG_V) + b] = v_new
+            arena[at(i, ZIG_D) + b] = change
+    for b in range(LANES):
+        run = lane[lane_at(L_ZIG_RUN) + b] if lane[lane_at(L_ZIGGED) + b] != 0.0 else 0.0
+        lane[lane_at(L_ZIG_RUN) + b] = run
+        longest = lane[lane_at(L_ZIG_LONGEST) + b]
+        lane[lane_at(L_ZIG_LONGEST) + b] = run if run > longest else longest
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _points(links, arena, lane):
     """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
     every joint and the tail tip in slot START: the links' headings come from composing
@@ -638,6 +670,8 @@ def _load_block(
         for j in range(nj):
             arena[at(j + 1, THETA + START) + b] = q0[p, 3 + j]
             arena[at(j + 1, THETAD + START) + b] = v0[p, 3 + j]
+            arena[at(j + 1, ZIG_V) + b] = v0[p, 3 + j]
+            arena[at(j + 1, ZIG_D) + b] = 0.0
             arena[at(j + 1, THETA_MIN) + b] = q0[p, 3 + j]
             arena[at(j + 1, THETA_MAX) + b] = q0[p, 3 + j]
         for j in range(na):
@@ -673,6 +707,8 @@ def _load_block(
                 arena[at(i, FIBRE + 2 * START + s) + b] = l_mtu if slack <= 0.0 else rest
                 arena[at(i, FIBRE_V + 2 * START + s) + b] = 0.0
         lane[lane_at(L_LAG) + b] = time_lag[p]
+        lane[lane_at(L_ZIG_RUN) + b] = 0.0
+        lane[lane_at(L_ZIG_LONGEST) + b] = 0.0
     # A restart blends in the previous state with weight zero: it must be finite.
     _copy_state(arena, nj, START, PREV)
 
@@ -755,6 +791,7 @@ def rollout(
     out_stop_time,
     out_angle_range,
     out_ok,
+    out_step_oscillation,
     tendons,
     types,
 ):
@@ -766,7 +803,8 @@ def rollout(
     recording. Over the whole run, ``out_stop_time`` (P, n_joints) holds each joint's time
     beyond its stop (s) and ``out_angle_range`` (P, n_joints, 2) its smallest and largest
     angle (rad). ``out_ok[p]`` is False when particle p's state stopped being finite (its
-    later records are NaN).
+    later records are NaN); ``out_step_oscillation[p]`` is its longest run of steps in which
+    a joint rate zigzagged at the step rate (s, `_watch_oscillation`).
 
     ``tendons`` (muscle-tendon units, `salamuscle.model.tendon`) and ``types`` (slow and
     fast fibres, `salamuscle.model.fibres`) are meant as compile-time constants: call the
@@ -974,11 +1012,13 @@ def rollout(
                 break
             _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types)
             _watch_limits(arena, joints, nj, dt)
+            _watch_oscillation(arena, lane, nj)
         for b in range(BLOCK):
             p = p_first + b
             if p >= n_particles:
                 continue
             out_ok[p] = ok[b]
+            out_step_oscillation[p] = lane[lane_at(L_ZIG_LONGEST) + b] * dt
             for j in range(na):
                 for s in range(2):
                     out_energy[p, j, s] = arena[at(j + 1, ENERGY + s) + b]
@@ -1034,6 +1074,7 @@ def _variant(tendons: bool, types: bool):
         out_stop_time,
         out_angle_range,
         out_ok,
+        out_step_oscillation,
     ):
         rollout(
             links,
@@ -1067,6 +1108,7 @@ def _variant(tendons: bool, types: bool):
             out_stop_time,
             out_angle_range,
             out_ok,
+            out_step_oscillation,
             tendons,
             types,
         )

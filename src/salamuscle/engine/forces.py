@@ -25,6 +25,7 @@ from salamuscle.engine.lanes import (
     FAST_FRACTION,
     FIBRE_EV,
     FIBRE_HAT,
+    FIBRE_V,
     FIBRE_V_EV,
     FORCE,
     L_BETA,
@@ -36,6 +37,7 @@ from salamuscle.engine.lanes import (
     MTU_A,
     MTU_B,
     MTU_L_EV,
+    START,
     STIFF,
     STIM,
     T_SWITCH,
@@ -48,6 +50,7 @@ from salamuscle.engine.lanes import (
     TENDON_SLACK,
     TH_EVAL,
     THD_EVAL,
+    THETAD,
     TISSUE_C,
     TISSUE_K,
     VELOCITY,
@@ -63,7 +66,7 @@ from salamuscle.model.energy import metabolic_rate_kernel
 from salamuscle.model.fibres import (
     FAST_SPEED_RATIO,
     T_ACTIVATION_FAST,
-    fibre_state_kernel,
+    fibre_state_steeper_kernel,
     recruitment_kernel,
 )
 from salamuscle.model.joint import length_rate_kernel, moment_arm_kernel, muscle_lengths_kernel
@@ -235,11 +238,26 @@ def joint_torques(
                 fast = arena[at(r_, FAST_FRACTION) + b]
                 f_max = arena[at(r_, F_MAX) + b]
                 l_opt = arena[at(r_, L_OPT) + b]
-                fl_ce, fl_pe, dl_dl, dl_dv = fibre_state_kernel(
-                    types, a_left, fast_left, fast, l_left, v_left, f_max, l_opt, w, v_rel
+                # The damping is the steeper force-velocity slope at the evaluated velocity
+                # and at the step's start (slot START): where the two lie on either side
+                # of the kink at v = 0, BDF2 with the shallower one rings at the step rate
+                # (docs/engine.md, "The force-velocity kink").
+                v_start = rate * arena[at(r_, THETAD + START) + b]
+                fl_ce, fl_pe, dl_dl, dl_dv = fibre_state_steeper_kernel(
+                    types, a_left, fast_left, fast, l_left, v_left, v_start, f_max, l_opt, w, v_rel
                 )
-                fr_ce, fr_pe, dr_dl, dr_dv = fibre_state_kernel(
-                    types, a_right, fast_right, fast, l_right, v_right, f_max, l_opt, w, v_rel
+                fr_ce, fr_pe, dr_dl, dr_dv = fibre_state_steeper_kernel(
+                    types,
+                    a_right,
+                    fast_right,
+                    fast,
+                    l_right,
+                    v_right,
+                    -v_start,
+                    f_max,
+                    l_opt,
+                    w,
+                    v_rel,
                 )
                 arena[at(r_, F_ACTIVE) + b] = fl_ce
                 arena[at(r_, F_ACTIVE + 1) + b] = fr_ce
@@ -293,6 +311,7 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
             l_left, l_right = muscle_lengths_kernel(tan_half, d, r)
             rate = length_rate_kernel(tan_half, r)
             v_mtu = rate * arena[at(r_, THD_EVAL) + b]
+            v_start = rate * arena[at(r_, THETAD + START) + b]
             beta = lane[lane_at(L_BETA) + b]
             f_max = arena[at(r_, F_MAX) + b]
             l_fibre_opt = arena[at(r_, L_OPT) + b]
@@ -309,8 +328,10 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
                 fast,
                 l_left,
                 v_mtu,
+                v_start,
                 arena[at(r_, FIBRE_EV) + b],
                 arena[at(r_, FIBRE_V_EV) + b],
+                arena[at(r_, FIBRE_V + 2 * START) + b],
                 arena[at(r_, FIBRE_HAT) + b],
                 beta,
                 f_max,
@@ -326,8 +347,10 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
                 fast,
                 l_right,
                 -v_mtu,
+                -v_start,
                 arena[at(r_, FIBRE_EV + 1) + b],
                 arena[at(r_, FIBRE_V_EV + 1) + b],
+                arena[at(r_, FIBRE_V + 2 * START + 1) + b],
                 arena[at(r_, FIBRE_HAT + 1) + b],
                 beta,
                 f_max,

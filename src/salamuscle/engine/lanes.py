@@ -38,6 +38,11 @@ W_IA = 19
 # and rate of the current stage, and the stage's torques and implicit terms.
 THETA = 25
 THETAD = 30
+# State slots (rows `THETA`, `THETAD`, `ACT`, `BASE`, `VB` + slot). START holds y_n and
+# PREV y_{n-1}; a stage writes NEW. Extrapolation: the full step lands in NEW, the half
+# steps in MID then END. BDF2: MID holds the extrapolated state y*, END the history
+# combination (q_hat, v_hat).
+START, NEW, MID, END, PREV = range(5)
 TH_EVAL, THD_EVAL = 35, 36
 TAU, TAU_PHYS, ARMATURE, STIFF, DAMP, THETADD, TAU_OUT, QDD_PRESCRIBED = range(37, 45)
 # Joint j's muscles, left (s = 0) and right (s = 1): activation in each slot (+ 2 slot + s),
@@ -82,7 +87,10 @@ TENDON_SLACK, TAU_SHIFT = 160, 161
 ACT_FAST = 162
 ACT_FAST_EVAL, ACT_FAST_USED = 172, 174
 FAST_FRACTION = 176
-ROWS = 177
+# Joint j's watch for a step-rate oscillation: its rate at the last step's end and the
+# change over that step (rad/s).
+ZIG_V, ZIG_D = 177, 178
+ROWS = 179
 ROWS_U = np.uint64(ROWS)
 
 # Rows of the lane array: beta of the current stage and of the lane's next step (s), the
@@ -90,7 +98,10 @@ ROWS_U = np.uint64(ROWS)
 # heading cos and sin while composing points, and 1.0/0.0 flags.
 L_BETA, L_LANE_BETA, L_WEIGHT, L_LAG, L_HEAD_COS, L_HEAD_SIN = range(6)
 L_SMOOTH, L_WAS_SMOOTH, L_COMBINE, L_FINITE = range(6, 10)
-LANE_ROWS = 10
+# Whether a joint rate zigzagged in this step, and the current and the longest run of
+# consecutive steps in which one did.
+L_ZIGGED, L_ZIG_RUN, L_ZIG_LONGEST = 10, 11, 12
+LANE_ROWS = 13
 
 
 @njit(inline="always")

@@ -144,5 +144,5 @@ class Objective:
             energy = traj.energy.sum(axis=(1, 2))
             with np.errstate(divide="ignore", invalid="ignore"):
                 fitness = distance / (penalised * energy)
-        fitness = np.where(traj.ok & np.isfinite(fitness), fitness, 0.0)
+        fitness = np.where(traj.ok & ~traj.rang & np.isfinite(fitness), fitness, 0.0)
         return Evaluation(fitness, error, distance, energy, traj.stop_time, shortest)

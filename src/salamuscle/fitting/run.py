@@ -161,15 +161,17 @@ class UnstableSwarmWarning(UserWarning):
 
 
 def swarm_failure(evaluation, iteration: int, config: FitConfig) -> str | None:
-    """What to say of an iteration whose sets stopped being finite (error inf) in most of
-    the swarm, None where most stayed finite. ``iteration`` is 1-based."""
+    """What to say of an iteration whose sets stopped being finite or oscillated at the
+    step rate (error inf) in most of the swarm, None where most swam. ``iteration`` is
+    1-based."""
     blown = int(np.count_nonzero(~np.isfinite(evaluation.error)))
     size = evaluation.error.size
     if 2 * blown <= size:
         return None
     return (
         f"{'all' if blown == size else blown} of the {size} sets of iteration {iteration} "
-        f"stopped being finite: robot {config.robot!r}{'' if config.tail else ' without tail'} "
+        "stopped being finite or oscillated at the step rate: robot "
+        f"{config.robot!r}{'' if config.tail else ' without tail'} "
         f"does not swim stably at the search step of {config.dt * 1e3:g} ms with "
         f"{config.integrator}; a smaller --dt or --integrator bdf2 may (docs/fitting.md, "
         "'A fit that cannot swim')"

@@ -28,7 +28,7 @@ import math
 from numba import njit
 
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, sin_cos
-from salamuscle.model.muscle import T_ACTIVATION, muscle_state_kernel
+from salamuscle.model.muscle import T_ACTIVATION, muscle_state_steeper_kernel
 
 FAST_SPEED_RATIO = 2.5  # v_max of the fast fibres per the slow ones'
 FAST_TIME_RATIO = 0.5  # T_act of the fast fibres per the slow ones'
@@ -44,24 +44,31 @@ def _recruitment(u):
     return s, 1.0 - c
 
 
-def _fibre_state(types, a_slow, a_fast, fast, l, v, f_max, l_opt, w, v_rel):
+def _fibre_state_steeper(types, a_slow, a_fast, fast, l, v, v_other, f_max, l_opt, w, v_rel):
     # (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle: the thesis' one
     # population at activation a_slow (``types`` False), or the two, the slow ones at the
     # muscle's v_max (v_rel l_opt) and activation a_slow, the fast ones at
     # FAST_SPEED_RATIO v_max and a_fast, sharing F_max as 1 - fast : fast. The passive
-    # element scales with F_max, so the two parts' add up to the muscle's one.
+    # element scales with F_max, so the two parts' add up to the muscle's one. dF/dv is
+    # each population's steeper slope at v and v_other (`muscle_state_steeper_kernel`).
     if not types:
-        return muscle_state_kernel(a_slow, l, v, f_max, l_opt, w, v_rel)
-    s_ce, s_pe, s_dl, s_dv = muscle_state_kernel(
-        a_slow, l, v, (1.0 - fast) * f_max, l_opt, w, v_rel
+        return muscle_state_steeper_kernel(a_slow, l, v, v_other, f_max, l_opt, w, v_rel)
+    s_ce, s_pe, s_dl, s_dv = muscle_state_steeper_kernel(
+        a_slow, l, v, v_other, (1.0 - fast) * f_max, l_opt, w, v_rel
     )
-    f_ce, f_pe, f_dl, f_dv = muscle_state_kernel(
-        a_fast, l, v, fast * f_max, l_opt, w, FAST_SPEED_RATIO * v_rel
+    f_ce, f_pe, f_dl, f_dv = muscle_state_steeper_kernel(
+        a_fast, l, v, v_other, fast * f_max, l_opt, w, FAST_SPEED_RATIO * v_rel
     )
     return s_ce + f_ce, s_pe + f_pe, s_dl + f_dl, s_dv + f_dv
 
 
+def _fibre_state(types, a_slow, a_fast, fast, l, v, f_max, l_opt, w, v_rel):
+    # As _fibre_state_steeper, with the slopes at v alone.
+    return fibre_state_steeper_kernel(types, a_slow, a_fast, fast, l, v, v, f_max, l_opt, w, v_rel)
+
+
 recruitment_kernel = njit(**_KERNEL)(_recruitment)
+fibre_state_steeper_kernel = njit(**_KERNEL)(_fibre_state_steeper)
 fibre_state_kernel = njit(**_KERNEL)(_fibre_state)
 
 

@@ -25,6 +25,11 @@ TAIL_LENGTH, TAIL_HEIGHT, TAIL_THICKNESS = 0.250, 0.059, 0.001
 TAIL_DENSITY = 1200.0  # kg/m^3, a plastic plate (assumption, MODEL.md 1)
 TAIL_SEGMENTS = 10
 LIMB_MODULES = (1, 5)  # modules behind the head that carry limbs
+# s: the steps at which these bodies swim within 1 % of their converged speed, where the
+# engine's 2 ms gives 35 % (realistic-30's light links) and 3.9 % (the fish's short body)
+# off (docs/engine.md, "Steps per preset").
+REALISTIC_30_STEP = 2.5e-4
+FISH_STEP = 1e-3
 
 
 @dataclass(frozen=True)
@@ -72,14 +77,19 @@ class Robot:
 
     ``reference_length`` is the body length (m) that BL figures refer to; it stays the
     full robot's length when the tail is taken off, so joints keep their BL positions.
+    ``step`` is the integration step (s) the body needs where the engine's default is too
+    coarse for it (docs/engine.md, "Steps per preset"); None: the default.
     """
 
     name: str
     modules: tuple[Module, ...]
     tail: Tail | None = None
     reference_length: float = field(default=0.0)
+    step: float | None = None
 
     def __post_init__(self) -> None:
+        if self.step is not None and not self.step > 0:
+            raise InputError(f"robot {self.name!r}: step must be > 0 s, got {self.step!r}.")
         if len(self.modules) < 2:
             raise InputError(
                 f"robot {self.name!r} needs at least 2 modules, got {len(self.modules)}."
@@ -131,7 +141,7 @@ class Robot:
 
     def without_tail(self) -> Robot:
         """The same robot with its tail taken off (BL positions unchanged)."""
-        return Robot(f"{self.name}-no-tail", self.modules, None, self.reference_length)
+        return Robot(f"{self.name}-no-tail", self.modules, None, self.reference_length, self.step)
 
 
 def plastic_tail() -> Tail:
@@ -173,7 +183,7 @@ def lamprey() -> Robot:
 
 def fish() -> Robot:
     """One head, one body and one limb module (thesis fig 1.6)."""
-    return Robot("fish", tuple(_module(k) for k in ("head", "body", "limb")))
+    return Robot("fish", tuple(_module(k) for k in ("head", "body", "limb")), step=FISH_STEP)
 
 
 def realistic_30(tail: bool = True) -> Robot:
@@ -195,7 +205,7 @@ def realistic_30(tail: bool = True) -> Robot:
         source = base.modules[int(np.searchsorted(edges, (i + 0.5) * seg)) - 1]
         kind = "head" if i == 0 else "body"
         modules.append(Module(kind, seg, source.width, source.height, float(density @ overlap)))
-    robot = Robot("realistic-30", tuple(modules), base.tail)
+    robot = Robot("realistic-30", tuple(modules), base.tail, step=REALISTIC_30_STEP)
     return robot if tail else robot.without_tail()
 
 
@@ -227,7 +237,7 @@ def load_robot(spec: str, tail: bool = True) -> Robot:
 
 _MODULE_KEYS = {"kind", "length", "width", "height", "mass"}
 _TAIL_KEYS = {"segments", "length", "height", "thickness", "density", "stiffness"}
-_ROBOT_KEYS = {"name", "reference_length", "modules", "tail"}
+_ROBOT_KEYS = {"name", "reference_length", "modules", "tail", "step"}
 
 
 def robot_from_toml(path: str | Path) -> Robot:
@@ -235,7 +245,8 @@ def robot_from_toml(path: str | Path) -> Robot:
 
     Every module needs kind, length, width, height and mass (m, kg); the tail needs
     segments, length, height, thickness (m), density (kg/m^3) and one spring constant per
-    segment (N*m/rad). Unknown keys and inconsistent values are refused in one sentence.
+    segment (N*m/rad); an optional ``step`` (s) is the integration step the body needs.
+    Unknown keys and inconsistent values are refused in one sentence.
     """
     data = tomlfile.load(path)
     tomlfile.check_keys(str(path), data, _ROBOT_KEYS, {"name", "modules"})
@@ -274,4 +285,5 @@ def robot_from_toml(path: str | Path) -> Robot:
     reference_length = tomlfile.number(
         str(path), "reference_length", data.get("reference_length", 0.0)
     )
-    return Robot(str(data["name"]), tuple(built), tail, reference_length)
+    step = tomlfile.number(str(path), "step", data["step"]) if "step" in data else None
+    return Robot(str(data["name"]), tuple(built), tail, reference_length, step)

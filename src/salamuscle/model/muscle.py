@@ -97,7 +97,7 @@ force_length_log_slope_kernel = njit(**_KERNEL)(_force_length_log_slope)
 force_velocity_slope_kernel = njit(**_KERNEL)(_force_velocity_slope)
 
 
-def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
+def _muscle_state_steeper(a, l, v, v_other, f_max, l_opt, w, v_max_per_l_opt):
     # A muscle whose geometric length is not positive (a joint bent so far that
     # r tan(theta/2) >= d) has no fibres left to act: it is slack, with no force, stiffness
     # or damping. The formulas alone would go on with f_l of a negative length (3e-6 at
@@ -112,12 +112,21 @@ def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
     dfdl = f_ce * force_length_log_slope_kernel(l, l_opt, w) + passive_force_slope_kernel(
         l, f_max, l_opt, w
     )
-    dfdv = present * f_max * a * fl * force_velocity_slope_kernel(v, v_max)
+    # Both slopes are <= 0: the steeper is the smaller.
+    slope = min(force_velocity_slope_kernel(v, v_max), force_velocity_slope_kernel(v_other, v_max))
+    dfdv = present * f_max * a * fl * slope
     return f_ce, f_pe, dfdl, dfdv
 
 
-# (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle, for the engine's implicit
-# step and the robot's controller alike.
+def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
+    return muscle_state_steeper_kernel(a, l, v, v, f_max, l_opt, w, v_max_per_l_opt)
+
+
+# (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle at (a, l, v), with dF/dv the
+# steeper of the force-velocity slopes at v and at v_other: the engine's implicit step
+# linearises with it (docs/engine.md, "The force-velocity kink").
+muscle_state_steeper_kernel = njit(**_KERNEL)(_muscle_state_steeper)
+# The same at v alone, for the robot's controller and the tendon's balance.
 muscle_state_kernel = njit(**_KERNEL)(_muscle_state)
 
 

@@ -53,7 +53,7 @@ from numba import njit
 from numpy.typing import ArrayLike
 
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
-from salamuscle.model.fibres import fibre_state_kernel
+from salamuscle.model.fibres import fibre_state_kernel, fibre_state_steeper_kernel
 
 EPS_REF = 0.04  # tendon strain at F_max (Geyer et al. 2003)
 FIBRE_DAMPING = 1e-4  # x F_max / v_max: the fibre's parallel damping
@@ -94,14 +94,30 @@ fibre_damping_kernel = njit(**_KERNEL)(_fibre_damping)
 
 
 def _mtu_step(
-    types, a, a_fast, fast, l_mtu, l_ce, v_ce, l_ce_hat, beta, f_max, l_fibre_opt, l_slack, w, v_rel
+    types,
+    a,
+    a_fast,
+    fast,
+    l_mtu,
+    l_ce,
+    v_ce,
+    v_ce_start,
+    l_ce_hat,
+    beta,
+    f_max,
+    l_fibre_opt,
+    l_slack,
+    w,
+    v_rel,
 ):
     # One unit's linearised step (module docstring): returns the tendon's force at the
     # evaluation state S0 (N), the fibre's active force there (N), F_pred (N), k_eff (N/m),
-    # and delta's coefficients A = r0 / D (m) and B = k_s / D (1).
+    # and delta's coefficients A = r0 / D (m) and B = k_s / D (1). The fibre's damping is
+    # its steeper force-velocity slope at v_ce and at the step's start v_ce_start, as the
+    # rigid muscle's (docs/engine.md, "The force-velocity kink").
     s0, k_s = tendon_force_kernel(l_mtu - l_ce, f_max, l_slack)
-    f_ce, f_pe, k_m, dfdv = fibre_state_kernel(
-        types, a, a_fast, fast, l_ce, v_ce, f_max, l_fibre_opt, w, v_rel
+    f_ce, f_pe, k_m, dfdv = fibre_state_steeper_kernel(
+        types, a, a_fast, fast, l_ce, v_ce, v_ce_start, f_max, l_fibre_opt, w, v_rel
     )
     damping = fibre_damping_kernel(f_max, l_fibre_opt, v_rel)
     m0 = f_ce + f_pe - damping * v_ce
@@ -127,8 +143,10 @@ def _unit_side(
     fast,
     l_mtu,
     v_mtu,
+    v_mtu_start,
     l_ce,
     v_ce,
+    v_ce_start,
     l_ce_hat,
     beta,
     f_max,
@@ -144,10 +162,11 @@ def _unit_side(
     # update's A (m) and B (1); ``types``, ``a_fast`` and ``fast`` are the fibre
     # populations (`salamuscle.model.fibres`, ``a`` the slow ones' activation). A branch, not a
     # select: the unit's step costs the rigid muscle's twice over, and lanes of one batch
-    # rarely mix the two.
+    # rarely mix the two. The velocities at the step's start (``v_mtu_start``,
+    # ``v_ce_start``) pick the steeper force-velocity slope (`_mtu_step`).
     if l_slack <= 0.0:
-        f_ce, f_pe, dfdl, dfdv = fibre_state_kernel(
-            types, a, a_fast, fast, l_mtu, v_mtu, f_max, l_fibre_opt, w, v_rel
+        f_ce, f_pe, dfdl, dfdv = fibre_state_steeper_kernel(
+            types, a, a_fast, fast, l_mtu, v_mtu, v_mtu_start, f_max, l_fibre_opt, w, v_rel
         )
         force = f_ce + f_pe
         return force, f_ce, force, dfdl, -dfdv, 0.0, 0.0
@@ -159,6 +178,7 @@ def _unit_side(
         l_mtu,
         l_ce,
         v_ce,
+        v_ce_start,
         l_ce_hat,
         beta,
         f_max,

@@ -243,5 +243,7 @@ def emulated_trajectory(
         stop_time=(beyond[1:] * np.diff(times)[:, None]).sum(axis=0)[None],
         angle_range=np.stack([angles.min(axis=0), angles.max(axis=0)], axis=-1)[None],
         ok=ok,
+        # Not watched: the plant starts its integrator afresh at every control period.
+        step_oscillation=np.full(ok.shape, np.nan),
         inputs=inputs,
     )
