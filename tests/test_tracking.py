@@ -59,25 +59,21 @@ def test_segmentation_refuses_a_short_spine_and_no_hip_crossing():
         segmentation.segment_frame(snout, spine, far, far + np.array([0.0, 1.0]))
 
 
-def test_gaps_are_filled_or_refused_and_never_extrapolated():
+def test_short_gaps_are_filled_and_long_or_edge_gaps_are_left_missing():
     # A point on a parabola: the cubic through the tracked frames fills it exactly.
     frames = np.arange(12.0)
     values = np.stack([frames, 0.1 * frames**2], axis=1)[:, None, :].repeat(2, axis=1)
     values[3:5, 1] = np.nan
     video = 100 + 4 * np.arange(12)  # every 4th video frame from 100
-    filled, count = signals.fill_gaps(values, ["a", "b"], max_gap=2, frames=video)
+    filled, where = signals.fill_short_gaps(values, max_gap=2, frames=video)
     np.testing.assert_allclose(filled[:, 1, 1], 0.1 * frames**2, atol=1e-9)
-    assert count == 2
+    assert where.sum() == 2 and where[3:5, 1].all()
+    # Longer than max_gap, or at an edge (it would extrapolate): left missing.
     values[3:7, 1] = np.nan
-    # Messages name video frames, not positions in the trial.
-    with pytest.raises(
-        InputError, match="'b' is missing for 4 tracked frames in a row, frames 112 to 124"
-    ):
-        signals.fill_gaps(values, ["a", "b"], max_gap=3, frames=video)
-    edge = np.stack([frames, frames], axis=1)[:, None, :].repeat(2, axis=1)
-    edge[:2, 0] = np.nan
-    with pytest.raises(InputError, match="'a' is untracked in frames 100 to 104, at the edge"):
-        signals.fill_gaps(edge, ["a", "b"], max_gap=3, frames=video)
+    values[:2, 0] = np.nan
+    filled, where = signals.fill_short_gaps(values, max_gap=3, frames=video)
+    assert np.isnan(filled[3:7, 1]).all() and np.isnan(filled[:2, 0]).all()
+    assert not where.any()
 
 
 def test_edge_trim_keeps_the_first_to_the_last_complete_frame():
@@ -223,13 +219,6 @@ def _broken(dataset, tmp_path, what):
     elif what == "point":
         path = folder / "point_map.csv"
         path.write_text(path.read_text() + "pt999,spine_50\n")
-    elif what == "gap":
-        path = folder / "trial2.csv"
-        lines = path.read_text().splitlines()
-        hole = [ln for ln in lines[1:] if ",top,pt5," in ln][5:15]
-        path.write_text(
-            "\n".join(ln if ln not in hole else ln.rsplit(",", 2)[0] + ",," for ln in lines) + "\n"
-        )
     elif what == "short":
         path = folder / "trials.csv"
         lines = path.read_text().splitlines()
@@ -248,10 +237,7 @@ def _broken(dataset, tmp_path, what):
 @pytest.mark.parametrize(
     ("what", "message"),
     [
-        ("header", "trial1.csv"),
         ("point", "pt999"),
-        ("gap", "missing for 10 tracked frames in a row"),
-        ("short", "less than one cycle"),
         ("scale", "[top]: near_scale_px_per_cm must be > 0 px/cm, got -29."),
     ],
 )
@@ -264,3 +250,27 @@ def test_bad_input_stops_with_one_sentence_and_writes_nothing(dataset, tmp_path,
     assert "Traceback" not in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("what", "message"),
+    [
+        ("header", "cannot tell the format of"),
+        ("short", "less than one cycle"),
+    ],
+)
+def test_one_bad_trial_is_left_out_and_the_others_are_written(dataset, tmp_path, what, message):
+    # Before issue 26 one such trial stopped the run (exit 2) and nothing was written.
+    broken = _broken(dataset, tmp_path, what)
+    out = tmp_path / "out"
+    result = _cli(broken, out)
+    assert result.returncode == 3, result.stdout + result.stderr
+    stderr = " ".join(result.stderr.split())
+    assert "trial 27001 could not be analysed and is left out of the results" in stderr
+    assert message in stderr and "Traceback" not in stderr
+    with open(out / "trials.csv", newline="") as f:
+        status = {row["video"]: row["status"] for row in csv.DictReader(f)}
+    assert status["27001"].startswith("failed: ") and message in status["27001"]
+    assert status["27002"] == status["27003"] == "analysed"
+    assert "could not be analysed" in (out / "summary.html").read_text()
+    assert "over 2 trials" in result.stdout

@@ -3,6 +3,7 @@ missing at a trial's edge, swapped views, a distortion table smaller than the im
 sheet's step_frame, and the smoothing chosen from the data. Truth: the synthetic rig's
 known joint angles."""
 
+import warnings
 from dataclasses import replace
 
 import numpy as np
@@ -53,21 +54,33 @@ def test_a_point_missing_in_the_first_frames_trims_the_trial(one_trial):
     assert trial.notes and "trial cut" in trial.notes[0]
 
 
-def test_a_point_missing_at_the_end_names_the_view_and_frame(one_trial):
+def test_a_reference_point_missing_at_the_end_names_the_view_and_frame(one_trial):
     tracks, rig, fps = one_trial
     last = tracks.frames[-1]
-    cut = _without(tracks, "side", "spine_3", slice(-2, None))
-    cut = _without(cut, "top", "spine_3", slice(-2, None))
+    cut = _without(tracks, "side", "hip_right", slice(-2, None))
+    cut = _without(cut, "top", "hip_right", slice(-2, None))
     with pytest.warns(
-        TrackingWarning, match=f"spine_3 is untracked in both views from frame {last - 3}"
+        TrackingWarning, match=f"hip_right is untracked in both views from frame {last - 3}"
     ):
         trial = analyse_trial(cut, rig, fps)
     assert trial.last_frame <= last - 6
 
 
+def test_a_spine_point_missing_at_the_end_is_left_out_of_the_curve_not_trimmed(one_trial):
+    # Before issue 26 this trimmed the trial: every point had to be tracked in a frame.
+    tracks, rig, fps = one_trial
+    cut = _without(tracks, "top", "spine_3", slice(-2, None))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", TrackingWarning)
+        trial = analyse_trial(cut, rig, fps)
+    assert trial.trimmed == "" and trial.last_frame >= tracks.frames[-1] - 15
+    assert trial.spine_points_dropped == 2 and trial.left_out == 0
+    np.testing.assert_allclose(trial.amplitude_rad, TRUTH.amplitude_rad, rtol=0.05)
+
+
 def test_too_little_left_after_trimming_is_refused(one_trial):
     tracks, rig, fps = one_trial
-    with pytest.raises(InputError, match="trial t: only 4 of its 53 frames lie between"):
+    with pytest.raises(InputError, match="trial t: only 4 of its 53 frames can be segmented"):
         analyse_trial(_without(tracks, "top", "hip_left", slice(4, None)), rig, fps, name="t")
     short = _without(tracks, "top", "hip_left", slice(16, None))
     with (

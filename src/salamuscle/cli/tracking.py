@@ -1,4 +1,9 @@
-"""`salamuscle kinematics`: tracked X-ray points to the target kinematics."""
+"""`salamuscle kinematics`: tracked X-ray points to the target kinematics.
+
+Exit status: 0 every accepted trial analysed (warnings, if any, on stderr); 3 done, but
+some trials could not be analysed (the others' results are written, the failed ones listed
+with their reason in trials.csv and summary.html); 2 bad input, nothing written.
+"""
 
 from __future__ import annotations
 
@@ -16,6 +21,8 @@ from salamuscle.cli.app import (
     console,
     errors,
 )
+
+FAILED_TRIALS = 3  # exit status: done, but some trials could not be analysed
 
 
 @app.command()
@@ -44,14 +51,21 @@ def kinematics(
         typer.Option(help="Image height (px), to flip top-left files (needs a top-left origin)."),
     ] = None,
     likelihood: Annotated[
-        float | None, typer.Option(help="DeepLabCut likelihood threshold.")
+        float | None,
+        typer.Option(
+            help="DeepLabCut likelihood threshold in [0, 1] (default 0.6): a point tracked "
+            "with a lower likelihood is missing. DeepLabCut files (CSV or .h5) only."
+        ),
     ] = None,
     overwrite: Annotated[
         bool, typer.Option("--overwrite", help="Replace earlier results in the folder.")
     ] = False,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("kinematics"),
 ) -> None:
-    """Tracked X-ray points to the salamander's median kinematics (the fitting target)."""
+    """Tracked X-ray points to the salamander's median kinematics (the fitting target).
+
+    Exits 0 when every trial was analysed, 3 when some could not be (the others' results
+    are written), 2 on bad input (nothing written)."""
     from salamuscle.tracking.pipeline import run_kinematics
 
     options = {}
@@ -94,8 +108,17 @@ def kinematics(
     console.print(table)
     rejected = [e for e in result.entries if e.rejected]
     for e in rejected:
-        console.print(f"video {e.video} left out: {e.rejected}")
+        console.print(f"video {e.video} left out: {e.rejected}", highlight=False)
     console.print(
         f"wrote {len(result.files)} files into {result.out}/ (target.csv, target_sinefit.csv, "
         "trials.csv, summary.html)"
     )
+    if result.failed:
+        n = len(result.failed)
+        errors.print(
+            f"[yellow]warning:[/] {n} of {n + len(result.trials)} trials could not be analysed "
+            f"({escape(', '.join(result.failed))}); the results are those of the others, and "
+            "trials.csv says why (exit status 3).",
+            highlight=False,
+        )
+        raise typer.Exit(FAILED_TRIALS)

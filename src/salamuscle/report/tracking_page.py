@@ -19,15 +19,21 @@ CAPTIONS = {
 }
 
 
-def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> Path:
+def write_summary_page(
+    entries, trials, summary, figures: dict, path: Path, failed: dict[str, str] | None = None
+) -> Path:
+    """The page: the target, the correlations and the sheet's trials, each analysed,
+    rejected by the sheet, or failed (``failed``: video -> why) with its reason, and a
+    warning above them all when some trial failed."""
+    failed = failed or {}
     by_video = {t.name: t for t in trials}
     rows = []
     for e in entries:
         t = by_video.get(e.video)
         if t is None:
-            rows.append(
-                [e.video, e.kind, e.animal, f"rejected: {e.rejected}", None, None, None, None]
-            )
+            why = failed.get(e.video)
+            status = f"rejected: {e.rejected}" if why is None else f"failed: {why}"
+            rows.append([e.video, e.kind, e.animal, status, None, None, None, None])
         else:
             rows.append(
                 [
@@ -96,6 +102,12 @@ def write_summary_page(entries, trials, summary, figures: dict, path: Path) -> P
         "(target.csv); the sine-fit amplitudes are in target_sinefit.csv.",
     ]
     notes += [note for t in trials for note in t.notes]
+    if failed:
+        notes.insert(
+            0,
+            f"Warning: {len(failed)} of the sheet's trials could not be analysed and are left "
+            f"out of the target ({', '.join(failed)}); the Trials table says why.",
+        )
     if 0 < summary.segmentation_ratio < 1:
         notes.append(
             f"With this ratio the robot's force-length width would be w = "

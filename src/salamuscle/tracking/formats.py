@@ -1,5 +1,5 @@
 """Importers of tracked 2D points (our long CSV, DLTdv ``xypts``, XMALab 2D points, DeepLabCut
-CSV), merging of single-view files, and the point map from tracked labels to skeletal roles.
+CSV or HDF5), merging of single-view files, and the point map from tracked labels to skeletal roles.
 
 Every reader returns a `Tracks` in pixels with the origin at the image's bottom-left corner and
 y upwards: files with a top-left origin are flipped, y' = image_height - y (px); an
@@ -24,6 +24,7 @@ from types import MappingProxyType
 import numpy as np
 
 from salamuscle.base.errors import InputError
+from salamuscle.tracking import dlc_hdf5
 from salamuscle.tracking.tracks import VIEWS, Tracks
 
 ORIGINS = ("top-left", "bottom-left")
@@ -31,6 +32,7 @@ FORMATS = ("long", "dltdv", "xmalab", "deeplabcut")
 LONG_COLUMNS = ("frame", "view", "point", "x", "y")
 POINT_MAP_COLUMNS = ("label", "role")
 DEFAULT_CAMERAS: Mapping[int, str] = MappingProxyType({1: "top", 2: "side"})
+DEFAULT_LIKELIHOOD = 0.6  # the pcutoff of DeepLabCut's project template (config.yaml)
 
 _SIDES = ("left", "right")
 _HEAD = ("snout_tip", "jaw_left", "jaw_right")
@@ -402,27 +404,107 @@ def _read_wide(
 def read_deeplabcut(
     path: str | Path,
     view: str = "top",
-    likelihood_threshold: float = 0.6,
+    likelihood_threshold: float = DEFAULT_LIKELIHOOD,
     origin: str = "top-left",
     image_height: HeightArg = None,
     first_frame: int = 1,
 ) -> Tracks:
-    """DeepLabCut (single-animal) analysis CSV of one view: header rows ``scorer, ...``,
-    ``bodyparts, <part> x3, ...``, ``coords, x, y, likelihood, ...``, then one row per frame
-    ``<frame index>, x, y, likelihood, ...`` (px; DeepLabCut's index counts from 0, the
-    frame number is index + ``first_frame``, so video frame 1 by default is index 0).
-    A point whose likelihood is below ``likelihood_threshold`` (or NaN) becomes NaN."""
+    """DeepLabCut (single-animal) video analysis of one view, its CSV or its HDF5 file
+    (``.h5``, DeepLabCut's default; told apart by the HDF5 signature, read with pandas and
+    PyTables, `dlc_hdf5`). The CSV: header rows ``scorer, ...``, ``bodyparts, <part> x3,
+    ...``, ``coords, x, y, likelihood, ...``, then one row per frame ``<frame index>, x, y,
+    likelihood, ...``; the HDF5 file: the same table, its columns the levels scorer,
+    bodyparts, coords, its index the frame index. px; DeepLabCut's index counts from 0, the
+    frame number is index + ``first_frame``, so video frame 1 by default is index 0. A
+    point whose likelihood is below ``likelihood_threshold`` (or NaN) becomes NaN."""
     path = Path(path)
     first_frame = _check_first_frame(first_frame)
     if view not in VIEWS:
         raise InputError(f"view must be top or side, got {view!r}.")
+    threshold = check_likelihood(likelihood_threshold)
+    _check_origin(origin, image_height, path)
+    table = _deeplabcut_hdf5(path) if dlc_hdf5.is_hdf5(path) else _deeplabcut_csv(path)
+    labels, frames, xyl, where = table
+    likelihood = xyl[..., 2]
+    with np.errstate(invalid="ignore"):
+        bad = ~np.isnan(likelihood) & ~((likelihood >= 0.0) & (likelihood <= 1.0))
+    if bad.any():
+        r, p = (int(i[0]) for i in np.nonzero(bad))
+        raise InputError(
+            f"{path}: {where[r]}, column {3 * p + 4} ({labels[p]} likelihood) holds "
+            f"{float(likelihood[r, p])!r}; a likelihood must lie in [0, 1]."
+        )
+    # NaN compares False: a point without a likelihood is dropped too.
+    xy = np.where((likelihood >= threshold)[..., None], xyl[..., :2], np.nan)
+    order = np.argsort(frames, kind="stable")
+    xy = xy[order]
+    views = {view: xy}
+    _check_pairs(path, views, labels, [where[i] for i in order])
+    _flip(views, origin, image_height)
+    return Tracks(np.array(frames)[order] + first_frame, tuple(labels), views, str(path))
+
+
+def check_likelihood(value) -> float:
+    """A DeepLabCut likelihood threshold: a number in [0, 1]."""
     try:
-        threshold = float(likelihood_threshold)
+        threshold = float(value)
     except (TypeError, ValueError):
         threshold = math.nan
-    if not 0.0 <= threshold <= 1.0:
-        raise InputError(f"likelihood_threshold must lie in [0, 1], got {likelihood_threshold!r}.")
-    _check_origin(origin, image_height, path)
+    if isinstance(value, bool) or not 0.0 <= threshold <= 1.0:
+        raise InputError(f"likelihood_threshold must lie in [0, 1], got {value!r}.")
+    return threshold
+
+
+def _deeplabcut_parts(path: Path, parts: list[str], coords: list[str], where: tuple[str, str]):
+    """The body parts named by DeepLabCut's bodyparts and coords header (one cell per data
+    column; ``where`` names the two rows in messages), each part over x, y, likelihood."""
+    n = len(parts)
+    if "likelihood" not in coords:
+        raise InputError(
+            f"{path} has no likelihood columns; only DeepLabCut's video-analysis output "
+            "(x, y, likelihood per body part) is read, not labelled-data files."
+        )
+    if n < 3 or n % 3:
+        raise InputError(
+            f"{path} has {n} data columns; DeepLabCut gives 3 (x, y, likelihood) per body part."
+        )
+    labels: list[str] = []
+    for g in range(0, n, 3):
+        for k, coord in enumerate(("x", "y", "likelihood")):
+            if coords[g + k] != coord:
+                raise InputError(
+                    f"{path}: {where[1]}, column {g + k + 2} is {coords[g + k]!r} "
+                    f"where {coord!r} is expected (coords run x, y, likelihood)."
+                )
+        part = parts[g]
+        if not part or parts[g + 1] != part or parts[g + 2] != part:
+            raise InputError(
+                f"{path}: {where[0]}, columns {g + 2}-{g + 4} name the body parts "
+                f"{parts[g : g + 3]}; each part names its x, y and likelihood columns."
+            )
+        if part in labels:
+            raise InputError(f"{path}: the body part {part!r} appears twice.")
+        labels.append(part)
+    return labels
+
+
+def _unique_frames(path: Path, frames: list[int], where: list[str]) -> list[int]:
+    """``frames`` refused if one appears twice (``where`` names each row in messages)."""
+    seen: dict[int, str] = {}
+    for frame, at in zip(frames, where, strict=True):
+        if frame in seen:
+            raise InputError(
+                f"{path}: {at} repeats frame {frame} of {seen[frame]}; give each frame once."
+            )
+        seen[frame] = at
+    return frames
+
+
+_DLC_HINT = "; the first column must be the frame index (DeepLabCut video-analysis output)"
+
+
+def _deeplabcut_csv(path: Path):
+    """(labels, frames, x-y-likelihood (R, P, 3), where each row is) of a DeepLabCut CSV."""
     rows = _lines(path, comments=False)
     first = rows[0][1]
     if first[0] != "scorer":
@@ -442,72 +524,69 @@ def read_deeplabcut(
                 f"{path}: header line {index + 1} must start with {name!r}, found {found!r}."
             )
     n = len(first)
-    parts, coords = rows[1][1], rows[2][1]
     for line, cells in rows[1:3]:
         if len(cells) != n:
             raise InputError(f"{path}: line {line} has {len(cells)} cells, the scorer row {n}.")
-    if "likelihood" not in coords:
-        raise InputError(
-            f"{path} has no likelihood columns; only DeepLabCut's video-analysis CSV "
-            "(x, y, likelihood per body part) is read, not labelled-data files."
-        )
-    if n < 4 or (n - 1) % 3:
-        raise InputError(
-            f"{path} has {n - 1} data columns; DeepLabCut gives 3 (x, y, likelihood) per body part."
-        )
-    labels: list[str] = []
-    for g in range(1, n, 3):
-        for k, coord in enumerate(("x", "y", "likelihood")):
-            if coords[g + k] != coord:
-                raise InputError(
-                    f"{path}: line {rows[2][0]}, column {g + k + 1} is {coords[g + k]!r} "
-                    f"where {coord!r} is expected (coords run x, y, likelihood)."
-                )
-        part = parts[g]
-        if not part or parts[g + 1] != part or parts[g + 2] != part:
-            raise InputError(
-                f"{path}: line {rows[1][0]}, columns {g + 1}-{g + 3} name the body parts "
-                f"{parts[g : g + 3]}; each part names its x, y and likelihood columns."
-            )
-        if part in labels:
-            raise InputError(f"{path}: the body part {part!r} appears twice.")
-        labels.append(part)
+    labels = _deeplabcut_parts(
+        path, rows[1][1][1:], rows[2][1][1:], (f"line {rows[1][0]}", f"line {rows[2][0]}")
+    )
     data = rows[3:]
     if not data:
         raise InputError(f"{path} has header rows but no data rows.")
-    hint = "; the first column must be the frame index (DeepLabCut video-analysis output)"
-    frames: list[int] = []
-    line_of: dict[int, int] = {}
-    xy = np.full((len(data), len(labels), 2), np.nan)
+    xyl = np.full((len(data), len(labels), 3), np.nan)
     for r, (line, cells) in enumerate(data):
         if len(cells) != n:
             raise InputError(f"{path}: line {line} has {len(cells)} cells, the header {n}.")
-        frame = _frame(cells[0], path, line, "1", hint)
-        if frame in line_of:
-            raise InputError(
-                f"{path}: line {line} repeats frame {frame} of line {line_of[frame]}; "
-                "give each frame once."
-            )
-        line_of[frame] = line
-        frames.append(frame)
         for p, part in enumerate(labels):
-            g = 1 + 3 * p
-            x = _number(cells[g], path, line, f"{g + 1} ({part} x)")
-            y = _number(cells[g + 1], path, line, f"{g + 2} ({part} y)")
-            likelihood = _number(cells[g + 2], path, line, f"{g + 3} ({part} likelihood)")
-            if not (math.isnan(likelihood) or 0.0 <= likelihood <= 1.0):
-                raise InputError(
-                    f"{path}: line {line}, column {g + 3} ({part} likelihood) holds "
-                    f"{cells[g + 2]!r}; a likelihood must lie in [0, 1]."
-                )
-            if likelihood >= threshold:
-                xy[r, p] = x, y
-    order = np.argsort(frames, kind="stable")
-    xy = xy[order]
-    views = {view: xy}
-    _check_pairs(path, views, labels, [data[i][0] for i in order])
-    _flip(views, origin, image_height)
-    return Tracks(np.array(frames)[order] + first_frame, tuple(labels), views, str(path))
+            for k, coord in enumerate(("x", "y", "likelihood")):
+                column = 3 * p + k + 2
+                xyl[r, p, k] = _number(cells[column - 1], path, line, f"{column} ({part} {coord})")
+    where = [f"line {line}" for line, _ in data]
+    frames = [_frame(cells[0], path, line, "1", _DLC_HINT) for line, cells in data]
+    return labels, _unique_frames(path, frames, where), xyl, where
+
+
+def _deeplabcut_hdf5(path: Path):
+    """(labels, frames, x-y-likelihood (R, P, 3), where each row is) of DeepLabCut's HDF5."""
+    table = dlc_hdf5.read_table(path)
+    if "individuals" in table.levels:
+        raise InputError(
+            f"{path} is a multi-animal DeepLabCut file (its columns have an 'individuals' "
+            "level), which is not supported; analyse each view as a single-animal project."
+        )
+    if table.levels[-2:] != ["bodyparts", "coords"] or len(table.levels) != 3:
+        raise InputError(
+            f"{path}: the table's column levels are {', '.join(table.levels)}; DeepLabCut's "
+            "are scorer, bodyparts, coords."
+        )
+    labels = _deeplabcut_parts(
+        path, table.header[1], table.header[2], ("the bodyparts level", "the coords level")
+    )
+    if table.values.shape[0] == 0:
+        raise InputError(f"{path} holds a table without rows.")
+    if np.isinf(table.values).any():
+        r, c = (int(i[0]) for i in np.nonzero(np.isinf(table.values)))
+        raise InputError(
+            f"{path}: row {r + 1}, column {c + 2} ({labels[c // 3]} "
+            f"{('x', 'y', 'likelihood')[c % 3]}) holds {table.values[r, c]!r}; a value must "
+            "be finite (NaN for missing)."
+        )
+    where = [f"row {r + 1}" for r in range(table.values.shape[0])]
+    frames = []
+    for label, at in zip(table.index, where, strict=True):
+        whole = isinstance(label, int | np.integer) and not isinstance(label, bool | np.bool_)
+        if not whole or label < 0:
+            raise InputError(
+                f"{path}: {at} is labelled {label!r}, not a frame number (a whole number "
+                f">= 0){_DLC_HINT}."
+            )
+        frames.append(int(label))
+    return (
+        labels,
+        _unique_frames(path, frames, where),
+        table.values.reshape(-1, len(labels), 3),
+        where,
+    )
 
 
 # ---------------------------------------------------------------- merging
@@ -665,8 +744,11 @@ _READERS: dict[str, Callable[..., Tracks]] = {
 
 
 def detect_format(path: str | Path) -> str:
-    """The format of a tracking file, from its header: long, deeplabcut, dltdv or xmalab."""
+    """The format of a tracking file, from its header: long, deeplabcut, dltdv or xmalab
+    (an HDF5 file is DeepLabCut's)."""
     path = Path(path)
+    if dlc_hdf5.is_hdf5(path):
+        return "deeplabcut"
     header = _lines(path, comments=True)[0][1]
     if header[:1] == ["scorer"]:
         return "deeplabcut"
@@ -680,6 +762,43 @@ def detect_format(path: str | Path) -> str:
         f"cannot tell the format of {path} from its header (first cells "
         f"{', '.join(map(repr, header[:3]))}); pass format= one of {', '.join(FORMATS)}."
     )
+
+
+def reader_options(format: str) -> tuple[str, ...]:
+    """The options the reader of ``format`` takes (its keywords after the path)."""
+    if format not in _READERS:
+        raise InputError(f"unknown tracking format {format!r}; use one of {', '.join(FORMATS)}.")
+    return tuple(p for p in inspect.signature(_READERS[format]).parameters if p != "path")
+
+
+def check_read_options(options: Mapping) -> dict:
+    """Reading options meant for the files of a whole trial sheet, checked before any file
+    is read: each taken by some format's reader (a sheet may mix formats, and each file
+    gets those its reader takes, `options_for`), and origin, likelihood_threshold,
+    first_frame and cameras valid on their own."""
+    options = dict(options)
+    known = sorted({name for f in FORMATS for name in reader_options(f)} - {"view"})
+    for name, value in options.items():
+        if name not in known:
+            raise InputError(
+                f"no tracking format takes the option {name!r} (they take {', '.join(known)})."
+            )
+        if name == "origin" and value not in ORIGINS:
+            raise InputError(f"origin must be 'top-left' or 'bottom-left', got {value!r}.")
+        if name == "likelihood_threshold":
+            check_likelihood(value)
+        if name == "first_frame":
+            _check_first_frame(value)
+        if name == "cameras":
+            _check_cameras(value)
+    return options
+
+
+def options_for(format: str, options: Mapping) -> dict:
+    """The part of ``options`` that the reader of ``format`` takes: a DeepLabCut
+    likelihood_threshold is no option of a long CSV, DLTdv cameras none of DeepLabCut."""
+    taken = reader_options(format)
+    return {name: value for name, value in options.items() if name in taken}
 
 
 def read_tracks(path: str | Path, format: str | None = None, **options) -> Tracks:

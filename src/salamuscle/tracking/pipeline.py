@@ -12,7 +12,7 @@ import csv
 import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -32,12 +32,23 @@ MIN_GRID_SHARE = 0.5  # of the sheet's frames a track file must hold, else the s
 
 @dataclass(frozen=True)
 class KinematicsResult:
+    """What `run_kinematics` did: the sheet's ``entries``, the ``trials`` analysed, their
+    ``summary`` and ``target``, the folder ``out`` and the ``files`` written; ``failed``
+    maps the video of each accepted trial that could not be analysed to why (left out of
+    the results, listed in trials.csv and summary.html)."""
+
     entries: list[TrialEntry]
     trials: list[TrialKinematics]
     summary: Summary
     target: Target
     out: Path
     files: list[Path]
+    failed: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def complete(self) -> bool:
+        """Whether every accepted trial of the sheet was analysed."""
+        return not self.failed
 
 
 def _warn(text: str) -> None:
@@ -77,70 +88,124 @@ def run_kinematics(
     """Analyse every accepted trial of ``sheet`` and write the results into ``out``.
     ``fps`` applies to trials whose sheet row gives none; ``smoothing`` as
     `signals.check_smoothing`; ``read_options`` pass to the track importers (origin,
-    image_height, cameras, likelihood_threshold, first_frame). Each trial is read at the
-    sheet's frames start_frame, start_frame + step_frame, ... up to end_frame. ``progress``
-    gets a line per step, ``warn`` a sentence per thing worked around (a trimmed trial;
-    by default a `TrackingWarning`)."""
+    image_height, cameras, likelihood_threshold, first_frame; each file gets those its
+    format's reader takes, `formats.options_for`). Each trial is read at the sheet's frames
+    start_frame, start_frame + step_frame, ... up to end_frame. ``progress`` gets a line per
+    step, ``warn`` a sentence per thing worked around (a trimmed trial, frames left out, a
+    trial that could not be analysed; by default a `TrackingWarning`).
+
+    A trial that cannot be analysed (its tracks unreadable, too few usable frames, ...) is
+    left out with its reason (`KinematicsResult.failed`) and the others go on; when none
+    can be analysed, or the sheet, the calibration, the point map or an option is wrong,
+    an InputError says why and nothing is written."""
     out = Path(out)
     smoothing = signals.check_smoothing(smoothing)
+    options = formats.check_read_options(read_options or {})
+    if not (isinstance(max_gap, int | np.integer) and max_gap >= 0):
+        raise InputError(f"max_gap must be a whole number of frames >= 0, got {max_gap!r}.")
     check_replaceable(out, RESULT_MARKER, overwrite, "kinematics")
     entries = read_trial_sheet(sheet)
     with _routed(warn):
         rig = read_calibration(calibration)
     mapping = formats.read_point_map(point_map)
-    analysed = []
+    analysed, failed, taken = [], {}, set()
     accepted = [e for e in entries if e.rejected is None]
     for k, entry in enumerate(accepted, start=1):
         progress(f"trial {k}/{len(accepted)}: video {entry.video}")
-        rate = entry.fps or fps
-        if rate is None:
-            raise InputError(
-                f"trial {entry.video}: the sheet gives no fps; add an fps column or pass --fps."
-            )
-        tracks, spans = _read(entry, read_options or {})
-        tracks, unused = _frames_of(tracks, entry, spans)
-        if unused:
-            progress(
-                f"trial {entry.video}: {unused} tracked frames between start_frame and "
-                f"end_frame are off its step_frame {entry.step_frame} and not used"
-            )
-        tracks = formats.apply_point_map(tracks, mapping)
-        with _routed(warn):
-            trial = analyse_trial(
-                tracks,
-                rig,
-                rate,
-                name=entry.video,
-                smoothing=smoothing,
-                max_gap=max_gap,
-                curve=curve,
-            )
+        try:
+            with _routed(warn):
+                trial, used = _trial(
+                    entry, rig, mapping, fps, options, smoothing, max_gap, curve, progress
+                )
+        except InputError as exc:
+            failed[entry.video] = _reason(str(exc), entry.video)
+            continue
+        taken |= used
         analysed.append(trial)
+    if not analysed:
+        raise InputError(_none_analysed(failed))
+    for video, why in failed.items():
+        warn(f"trial {video} could not be analysed and is left out of the results: {why}")
+    unused = [name for name in options if name not in taken]
+    if unused:
+        warn(
+            f"the reading option{'s' if len(unused) > 1 else ''} {', '.join(unused)} changed "
+            "nothing: no analysed trial has a file of a format that takes "
+            f"{'them' if len(unused) > 1 else 'it'}."
+        )
     summary = summarise(analysed)
     source = f"salamuscle kinematics of {Path(sheet).name}, {len(analysed)} trials"
     target = summary.target(source)
     fitted = summary.target(f"{source}, sine-fit amplitudes", amplitude="sinefit")
     progress("writing")
     moved = write_staged(
-        out, lambda staging: _write(staging, entries, analysed, summary, target, fitted)
+        out, lambda staging: _write(staging, entries, analysed, failed, summary, target, fitted)
     )
-    return KinematicsResult(entries, analysed, summary, target, out, moved)
+    return KinematicsResult(entries, analysed, summary, target, out, moved, failed)
 
 
-def _read(entry: TrialEntry, options: dict) -> tuple[Tracks, dict[str, tuple[Path, Tracks]]]:
-    """The trial's tracks, both views, and the file each view came from with its tracks."""
+def _reason(text: str, video: str) -> str:
+    """A trial's error without the 'trial VIDEO: ' its sentences may start with."""
+    return text.removeprefix(f"trial {video}: ")
+
+
+def _none_analysed(failed: dict[str, str]) -> str:
+    """One sentence for a sheet none of whose accepted trials could be analysed."""
+    (first, why), *others = failed.items()
+    if not others:
+        return f"trial {first}: {why}"
+    if all(reason == why for _, reason in others):
+        return f"none of the {len(failed)} trials could be analysed: {why}"
+    names = ", ".join(video for video, _ in others)
+    return (
+        f"none of the {len(failed)} trials could be analysed; trial {first}: "
+        f"{why.rstrip('.')} (trials {names} failed too)."
+    )
+
+
+def _trial(entry, rig, mapping, fps, options, smoothing, max_gap, curve, progress):
+    """(the kinematics of one sheet entry, the reading options its files took)."""
+    rate = entry.fps or fps
+    if rate is None:
+        raise InputError(
+            f"trial {entry.video}: the sheet gives no fps; add an fps column or pass --fps."
+        )
+    tracks, spans, used = _read(entry, options)
+    tracks, unused = _frames_of(tracks, entry, spans)
+    if unused:
+        progress(
+            f"trial {entry.video}: {unused} tracked frames between start_frame and "
+            f"end_frame are off its step_frame {entry.step_frame} and not used"
+        )
+    tracks = formats.apply_point_map(tracks, mapping)
+    trial = analyse_trial(
+        tracks, rig, rate, name=entry.video, smoothing=smoothing, max_gap=max_gap, curve=curve
+    )
+    return trial, used
+
+
+def _read(entry: TrialEntry, options: dict):
+    """(the trial's tracks, both views; the file each view came from with its tracks; the
+    reading options its files took)."""
     if entry.tracks is not None:
-        if (entry.format or formats.detect_format(entry.tracks)) == "deeplabcut":
+        format = entry.format or formats.detect_format(entry.tracks)
+        if format == "deeplabcut":
             raise InputError(
                 f"trial {entry.video}: tracks names the DeepLabCut file {entry.tracks}, which "
                 "holds one view; name the top and side files in top_tracks and side_tracks."
             )
-        tracks = formats.read_tracks(entry.tracks, entry.format, **options)
-        return tracks, {view: (entry.tracks, tracks) for view in tracks.views}
+        taken = formats.options_for(format, options)
+        tracks = formats.read_tracks(entry.tracks, format, **taken)
+        return tracks, {view: (entry.tracks, tracks) for view in tracks.views}, set(taken)
     files = {"top": entry.top_tracks, "side": entry.side_tracks}
-    per_view = {v: formats.read_view(f, v, entry.format, **options) for v, f in files.items()}
+    per_view, used = {}, set()
+    for view, path in files.items():
+        format = entry.format or formats.detect_format(path)
+        taken = formats.options_for(format, options)
+        per_view[view] = formats.read_view(path, view, format, **taken)
+        used |= set(taken)
     spans = {v: (files[v], per_view[v]) for v in files}
-    return formats.merge_views(per_view["top"], per_view["side"]), spans
+    return formats.merge_views(per_view["top"], per_view["side"]), spans, used
 
 
 def _frames_of(tracks: Tracks, entry: TrialEntry, spans) -> tuple[Tracks, int]:
@@ -180,14 +245,14 @@ def _frames_of(tracks: Tracks, entry: TrialEntry, spans) -> tuple[Tracks, int]:
 
 
 def _write(
-    folder: Path, entries, trials, summary: Summary, target: Target, fitted: Target
+    folder: Path, entries, trials, failed, summary: Summary, target: Target, fitted: Target
 ) -> list[Path]:
     from salamuscle.report import tracking_figures as figs
     from salamuscle.report.tracking_page import write_summary_page
 
     files = [write_target_csv(target, folder / "target.csv")]
     files.append(write_target_csv(fitted, folder / "target_sinefit.csv"))
-    files.append(_trials_table(entries, trials, folder / "trials.csv"))
+    files.append(_trials_table(entries, trials, failed, folder / "trials.csv"))
     fig_dir = folder / "figures"
     figures = {
         "fit": figs.sine_fit_figure(trials[0], fig_dir / "sine_fit.png"),
@@ -201,12 +266,15 @@ def _write(
         "segmentation": figs.segmentation_figure(trials, summary, fig_dir / "segmentation.png"),
     }
     files += list(figures.values())
-    files.append(write_summary_page(entries, trials, summary, figures, folder / "summary.html"))
+    files.append(
+        write_summary_page(entries, trials, summary, figures, folder / "summary.html", failed)
+    )
     return files
 
 
-def _trials_table(entries, trials, path: Path) -> Path:
-    """One row per sheet entry: accepted ones with their kinematics, rejected with why."""
+def _trials_table(entries, trials, failed, path: Path) -> Path:
+    """One row per sheet entry: analysed ones with their kinematics, rejected (by the sheet)
+    and failed (by the analysis) ones with why."""
     by_video = {t.name: t for t in trials}
     n = trials[0].amplitude_rad.size
     joints = range(1, n + 1)
@@ -225,6 +293,9 @@ def _trials_table(entries, trials, path: Path) -> Path:
             "reference_cm",
             "smoothing",
             "interpolated",
+            "depth_estimated",
+            "spine_points_dropped",
+            "left_out_frames",
         ]
         + [f"amplitude_{j}_rad" for j in joints]
         + [f"phase_lag_{j}_rad" for j in range(2, n + 1)]
@@ -237,7 +308,8 @@ def _trials_table(entries, trials, path: Path) -> Path:
         for e in entries:
             t = by_video.get(e.video)
             if t is None:
-                row = [e.video, e.kind, e.animal, f"rejected: {e.rejected}"]
+                status = f"failed: {failed[e.video]}" if e.video in failed else None
+                row = [e.video, e.kind, e.animal, status or f"rejected: {e.rejected}"]
                 writer.writerow(row + [""] * (len(header) - len(row)))
                 continue
             writer.writerow(
@@ -247,7 +319,8 @@ def _trials_table(entries, trials, path: Path) -> Path:
                     f"{v:.6g}"
                     for v in (t.frequency_hz, t.speed_cm_per_s, t.speed_l_per_s, t.reference_cm)
                 ]
-                + [t.smoothing, t.interpolated]
+                + [t.smoothing, t.interpolated, t.depth_estimated]
+                + [t.spine_points_dropped, t.left_out]
                 + [
                     f"{v:.6g}"
                     for v in np.concatenate([t.amplitude_rad, t.phase_lag_rad, t.fit.amplitude])

@@ -3,8 +3,11 @@
 Per frame, in the horizontal plane (x, y in cm, y to the left of x):
 
 1. the spine is a curve through the vertebral points ``spine_1`` (the first vertebra, at
-   the head base) to ``spine_N``, parametrised by arc length (a cubic spline through the
-   points by chord length, or straight lines between them);
+   the head base) to ``spine_N`` that the frame has, parametrised by arc length (a cubic
+   spline through the points by chord length, or straight lines between them): a point
+   missing in the frame (NaN) is left out of its curve, which the chord-length
+   parametrisation takes as uneven spacing; ``spine_1`` cannot be left out, the segments
+   start there;
 2. the reference length L runs along it from the first vertebra to where it crosses the
    line between the hips (the animal's body length cannot be measured: the tail tip is
    not visible in water);
@@ -18,7 +21,7 @@ Per frame, in the horizontal plane (x, y in cm, y to the left of x):
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import make_interp_spline
@@ -36,12 +39,14 @@ SPINE_SAMPLES = 2000  # points along the spine curve used to measure arc length
 class Segmented:
     """A segmentation of F frames: ``points`` (F, n_joints + 2, 2) cm, the snout tip, the
     joints and the end of the last segment; ``angles`` (F, n_joints) rad; ``reference``
-    (F,) the reference length L in cm; ``segment_length`` (F,) cm."""
+    (F,) the reference length L in cm; ``segment_length`` (F,) cm. ``skipped`` maps the
+    index of each frame that could not be segmented (its rows NaN) to the reason."""
 
     points: np.ndarray
     angles: np.ndarray
     reference: np.ndarray
     segment_length: np.ndarray
+    skipped: dict[int, str] = field(default_factory=dict)
 
 
 def _spine_curve(spine: np.ndarray, kind: str) -> tuple[np.ndarray, np.ndarray]:
@@ -87,11 +92,18 @@ def segment_frame(
     curve: str = "cubic",
 ) -> tuple[np.ndarray, np.ndarray, float]:
     """One frame: (points (segments + 2, 2) cm, joint angles (segments,) rad, reference L cm)
-    for ``segments`` links of L/``per_reference`` behind the head."""
+    for ``segments`` links of L/``per_reference`` behind the head. Spine points missing
+    (NaN) are left out of the curve; spine_1 (the first row) must be there."""
     spine = np.asarray(spine, dtype=float)
-    if spine.shape[0] < 2 or not np.all(np.isfinite(spine)):
-        raise InputError("the spine needs at least two finite vertebral points.")
-    dense, arc = _spine_curve(spine, curve)
+    present = np.isfinite(spine).all(axis=1)
+    if spine.shape[0] == 0 or not present[0]:
+        raise InputError("spine_1 (the head base, where the segments start) is missing.")
+    if present.sum() < 2:
+        raise InputError("the spine needs at least two tracked vertebral points.")
+    for name, point in (("snout tip", snout), ("left hip", hip_left), ("right hip", hip_right)):
+        if not np.all(np.isfinite(point)):
+            raise InputError(f"the {name} is missing.")
+    dense, arc = _spine_curve(spine[present], curve)
     reference = _hip_crossing(dense, arc, hip_left, hip_right)
     step = reference / per_reference
     needed = segments * step
@@ -117,21 +129,27 @@ def segment(
     per_reference: float = ROBOT_SEGMENTS_PER_REFERENCE,
     curve: str = "cubic",
     frames: np.ndarray | None = None,
+    skip: bool = False,
 ) -> Segmented:
     """Every frame: ``snout``, ``hip_left``, ``hip_right`` (F, 2) cm, ``spine`` (F, K, 2) cm
-    (spine_1 first). The robot's segmentation by default; the animal's is
-    ``segments=16, per_reference=16``. ``frames`` (F,) numbers the frames in messages (the
-    video frame numbers; default 1 to F)."""
+    (spine_1 first; NaN where a point is missing in a frame, left out of its curve). The
+    robot's segmentation by default; the animal's is ``segments=16, per_reference=16``.
+    ``frames`` (F,) numbers the frames in messages (the video frame numbers; default 1 to
+    F). A frame that cannot be segmented is an InputError naming it, or with ``skip`` a
+    row of NaN whose reason `Segmented.skipped` keeps."""
     count = spine.shape[0]
     numbers = np.arange(1, count + 1) if frames is None else np.asarray(frames)
-    points = np.empty((count, segments + 2, 2))
-    angles = np.empty((count, segments))
-    reference = np.empty(count)
+    points = np.full((count, segments + 2, 2), np.nan)
+    angles = np.full((count, segments), np.nan)
+    reference = np.full(count, np.nan)
+    skipped = {}
     for f in range(count):
         try:
             points[f], angles[f], reference[f] = segment_frame(
                 snout[f], spine[f], hip_left[f], hip_right[f], segments, per_reference, curve
             )
         except InputError as exc:
-            raise InputError(f"frame {numbers[f]}: {exc}") from None
-    return Segmented(points, angles, reference, reference / per_reference)
+            if not skip:
+                raise InputError(f"frame {numbers[f]}: {exc}") from None
+            skipped[f] = str(exc)
+    return Segmented(points, angles, reference, reference / per_reference, skipped)

@@ -52,48 +52,46 @@ def edge_trim(tracked: np.ndarray) -> tuple[int, int]:
     return int(complete[0]), int(complete[-1]) + 1
 
 
-def fill_gaps(
+def fill_short_gaps(
     values: np.ndarray,
-    labels: list[str],
     max_gap: int = DEFAULT_MAX_GAP,
     frames: np.ndarray | None = None,
-) -> tuple[np.ndarray, int]:
-    """Fill runs of at most ``max_gap`` missing frames of each point by a cubic spline in
+) -> tuple[np.ndarray, np.ndarray]:
+    """Fill each point's runs of at most ``max_gap`` missing frames by a cubic spline in
     time through the frames it was tracked in (a body point's path curves within a few
     frames, and a straight line would cut the curve). ``values`` (F, P, D), NaN where point
     p is missing; ``frames`` (F,) the video frame numbers (default 1 to F), the spline's
-    abscissa and the numbers messages give. There is no extrapolation: a point missing in
-    the first or last frame is an InputError (trim the trial first, `edge_trim`), and so is
-    a longer run. Returns (values, count filled)."""
+    abscissa. Longer runs, and runs at the first or last frame (which would need
+    extrapolating), stay NaN. Returns (values, filled (F, P) True where a position was
+    filled)."""
     values = np.array(values, dtype=float)
     count = values.shape[0]
     frames = np.arange(1, count + 1) if frames is None else np.asarray(frames)
     missing = ~np.isfinite(values).all(axis=2)  # (F, P)
-    filled = 0
+    filled = np.zeros(missing.shape, dtype=bool)
     for p in range(values.shape[1]):
         gone = missing[:, p]
-        if not gone.any():
+        if not gone.any() or gone.all():
             continue
         starts, stops = _runs(gone)
-        if gone[0] or gone[-1]:
-            k = 0 if gone[0] else -1
-            raise InputError(
-                f"point {labels[p]!r} is untracked in frames {frames[starts[k]]} to "
-                f"{frames[stops[k] - 1]}, at the edge of the trial, where a gap cannot be "
-                "filled without extrapolating; trim the trial to its tracked frames."
-            )
-        longest = int(np.max(stops - starts))
-        if longest > max_gap:
-            k = int(np.argmax(stops - starts))
-            raise InputError(
-                f"point {labels[p]!r} is missing for {longest} tracked frames in a row, frames "
-                f"{frames[starts[k]]} to {frames[stops[k] - 1]}; at most {max_gap} can be "
-                "interpolated."
-            )
+        short = [
+            (a, b)
+            for a, b in zip(starts, stops, strict=True)
+            if b - a <= max_gap and a > 0 and b < count
+        ]
+        if not short or (~gone).sum() < 2:
+            continue
         spline = CubicSpline(frames[~gone], values[~gone, p], axis=0)
-        values[gone, p] = spline(frames[gone])
-        filled += int(gone.sum())
+        for a, b in short:
+            values[a:b, p] = spline(frames[a:b])
+            filled[a:b, p] = True
     return values, filled
+
+
+def missing_runs(gone: np.ndarray) -> list[tuple[int, int]]:
+    """(start, stop) index pairs of the runs of True in the boolean vector ``gone``."""
+    starts, stops = _runs(np.asarray(gone, dtype=bool))
+    return [(int(a), int(b)) for a, b in zip(starts, stops, strict=True)]
 
 
 def check_smoothing(smoothing) -> str | float:
@@ -119,9 +117,12 @@ def check_smoothing(smoothing) -> str | float:
     return value
 
 
-def _spline(time: np.ndarray, values: np.ndarray, lam: float) -> np.ndarray:
-    """The cubic smoothing spline of ``values`` (T, ...) with parameter ``lam`` at ``time``."""
-    return make_smoothing_spline(time, values, lam=lam)(time)
+def _spline(
+    time: np.ndarray, values: np.ndarray, lam: float, at: np.ndarray | None = None
+) -> np.ndarray:
+    """The cubic smoothing spline of ``values`` (T, ...) at ``time`` with parameter ``lam``,
+    evaluated at ``at`` (default ``time``)."""
+    return make_smoothing_spline(time, values, lam=lam)(time if at is None else at)
 
 
 def gcv_lambda(time: np.ndarray, signals: np.ndarray) -> float:
@@ -155,13 +156,17 @@ def gcv_lambda(time: np.ndarray, signals: np.ndarray) -> float:
 
 
 def smooth(
-    time: np.ndarray, signals: np.ndarray, smoothing: str | float | None = "csaps"
+    time: np.ndarray,
+    signals: np.ndarray,
+    smoothing: str | float | None = "csaps",
+    at: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(smoothed values (T, n), csaps p per column (n,)): the cubic smoothing spline of each
-    column of ``signals`` (T, n) at ``time`` (s). ``smoothing`` is ``"csaps"`` (or None:
-    csaps' automatic p, Matlab's default rule), ``"gcv"`` (one p for all columns, by
-    `gcv_lambda`) or a p in [0, 1] (1 interpolates, 0 is a straight line); p and lambda
-    are the same choice, p = 1 / (1 + lambda)."""
+    """(smoothed values (T', n), csaps p per column (n,)): the cubic smoothing spline of each
+    column of ``signals`` (T, n) at ``time`` (s), evaluated at ``at`` (T',) s (default
+    ``time``; frames left out of a trial are fitted through, not extrapolated).
+    ``smoothing`` is ``"csaps"`` (or None: csaps' automatic p, Matlab's default rule),
+    ``"gcv"`` (one p for all columns, by `gcv_lambda`) or a p in [0, 1] (1 interpolates, 0
+    is a straight line); p and lambda are the same choice, p = 1 / (1 + lambda)."""
     smoothing = "csaps" if smoothing is None else check_smoothing(smoothing)
     if smoothing == "harmonics":
         raise InputError("harmonics smoothing needs the trial's frequency; use harmonic_smooth.")
@@ -170,9 +175,9 @@ def smooth(
         if time.size < 5:
             raise InputError(f"GCV smoothing needs at least 5 frames, got {time.size}.")
         lam = gcv_lambda(time, y)
-        return _spline(time, y, lam), np.full(y.shape[1], 1.0 / (1.0 + lam))
+        return _spline(time, y, lam, at), np.full(y.shape[1], 1.0 / (1.0 + lam))
     p = None if smoothing == "csaps" else smoothing
-    result = csaps(time, y.T, time, smooth=p)
+    result = csaps(time, y.T, time if at is None else at, smooth=p)
     if p is None:
         return np.asarray(result.values).T, np.full(y.shape[1], float(result.smooth))
     return np.asarray(result).T, np.full(y.shape[1], float(p))
@@ -183,37 +188,46 @@ def harmonic_smooth(
     signals: np.ndarray,
     frequency: float,
     max_harmonics: int = MAX_HARMONICS,
+    at: np.ndarray | None = None,
+    step: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """(fitted values (T, n), harmonics per column (n,)): each column of ``signals`` (T, n)
+    """(fitted values (T', n), harmonics per column (n,)): each column of ``signals`` (T, n)
     at ``time`` (s) fitted by least squares with c + sum_k a_k cos(2 pi k f t) + b_k sin(2 pi
     k f t), k = 1..K, f = ``frequency`` (Hz), K per column minimising the GCV score
-    T |y - fit|^2 / (T - (2K + 1))^2. K stays below the Nyquist frequency and leaves at
-    least as many frames as parameters. Meant for the whole cycles of a trial: the fit is
-    periodic, one averaged cycle repeated."""
+    T |y - fit|^2 / (T - (2K + 1))^2, evaluated at ``at`` (T',) s (default ``time``). K
+    stays below the Nyquist frequency of the frame step ``step`` (s; default the mean step
+    of ``time``) and leaves at least as many frames as parameters. Meant for the whole
+    cycles of a trial: the fit is periodic, one averaged cycle repeated, so frames left out
+    of a trial are fitted through by the cycles that have them."""
     t = np.asarray(time, dtype=float)
     y = np.asarray(signals, dtype=float)
     n = t.size
-    nyquist = 0.5 / float(np.mean(np.diff(t)))
+    nyquist = 0.5 / (float(np.mean(np.diff(t))) if step is None else float(step))
     top = min(max_harmonics, (n - 1) // 4, math.floor(nyquist / frequency - 1e-9))
     if top < 1:
         raise InputError(
             f"a periodic fit at {frequency:.3g} Hz needs at least 5 frames and more than 2 "
             f"frames per cycle, got {n} frames at {2 * nyquist:.3g} frames/s."
         )
-    phase = 2 * np.pi * frequency * (t - t[0])
-    fitted = np.empty_like(y)
+    out = t if at is None else np.asarray(at, dtype=float)
+
+    def basis(times: np.ndarray, k: int) -> np.ndarray:
+        phase = 2 * np.pi * frequency * (times - t[0])
+        return np.column_stack(
+            [np.ones(times.size)]
+            + [g(m * phase) for m in range(1, k + 1) for g in (np.cos, np.sin)]
+        )
+
+    fitted = np.empty((out.size, y.shape[1]))
     harmonics = np.zeros(y.shape[1], dtype=int)
     best = np.full(y.shape[1], np.inf)
     for k in range(1, top + 1):
-        basis = np.column_stack(
-            [np.ones(n)] + [g(m * phase) for m in range(1, k + 1) for g in (np.cos, np.sin)]
-        )
-        coef, *_ = np.linalg.lstsq(basis, y, rcond=None)
-        fit = basis @ coef
-        score = n * np.sum((y - fit) ** 2, axis=0) / (n - basis.shape[1]) ** 2
+        rows = basis(t, k)
+        coef, *_ = np.linalg.lstsq(rows, y, rcond=None)
+        score = n * np.sum((y - rows @ coef) ** 2, axis=0) / (n - rows.shape[1]) ** 2
         better = score < best
         best[better], harmonics[better] = score[better], k
-        fitted[:, better] = fit[:, better]
+        fitted[:, better] = (basis(out, k) @ coef)[:, better]
     return fitted, harmonics
 
 

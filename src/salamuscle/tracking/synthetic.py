@@ -134,9 +134,12 @@ def track_pixels(
     noise_px: float,
     missing: float,
     rng: np.random.Generator,
+    lose_edges: bool = False,
 ) -> dict[str, dict[str, np.ndarray]]:
     """Pixel tracks {view: {role: (T, 2)}} through the camera, with Gaussian noise of
-    ``noise_px`` and a fraction ``missing`` of single points lost in single frames."""
+    ``noise_px`` and a fraction ``missing`` of single points lost in single frames, each
+    point in each view independently (as a tracker drops its low-likelihood points); the
+    first and last frames keep every point unless ``lose_edges``."""
     out: dict[str, dict[str, np.ndarray]] = {"top": {}, "side": {}}
     for role, xyz in points.items():
         top = camera.top.project(xyz[:, [0, 1]], xyz[:, 2])
@@ -144,7 +147,8 @@ def track_pixels(
         for view, px in (("top", top), ("side", side)):
             px = camera.distort(px) + rng.normal(0.0, noise_px, px.shape)
             lost = rng.random(px.shape[0]) < missing
-            lost[[0, -1]] = False
+            if not lose_edges:
+                lost[[0, -1]] = False
             px[lost] = np.nan
             out[view][role] = px
     return out
@@ -253,6 +257,7 @@ def write_trials(
     camera: Camera | None = None,
     format: str = "long",
     every_frame: bool = False,
+    lose_edges: bool = False,
 ) -> dict[str, Path]:
     """Write a complete synthetic data set into ``folder``: one trial per frequency (the
     speed grows with the frequency at a fixed stride, as the animals'), tracked every
@@ -261,8 +266,9 @@ def write_trials(
     origin), ``dltdv`` (an xypts file with a row per video frame, top-left origin, NaN in
     the frames between the tracked ones unless ``every_frame``) or ``deeplabcut`` (one CSV
     per view with every video frame, top-left origin, named in the sheet's top_tracks and
-    side_tracks). Top-left files need ``image_height`` = `IMAGE_SIZE`. Returns the paths of
-    the trial sheet, calibration and point map."""
+    side_tracks). Top-left files need ``image_height`` = `IMAGE_SIZE`. ``missing`` and
+    ``lose_edges`` as in `track_pixels`. Returns the paths of the trial sheet, calibration
+    and point map."""
     if format not in FORMATS:
         raise ValueError(f"format must be one of {', '.join(FORMATS)}, got {format!r}.")
     folder = Path(folder)
@@ -290,7 +296,7 @@ def write_trials(
         dense = per_view or every_frame
         frames = video if dense else tracked
         points = body_points(trial, (frames - 1) / fps)
-        pixels = track_pixels(points, camera, noise_px, missing, rng)
+        pixels = track_pixels(points, camera, noise_px, missing, rng, lose_edges)
         labels = {role: f"pt{k}" for k, role in enumerate(points, start=1)}
         files = ""
         if format == "long":

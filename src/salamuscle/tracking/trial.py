@@ -1,10 +1,12 @@
 """One tracked trial from pixels to joint kinematics (thesis 2.1-2.2).
 
 tracks (pixels, both views) -> checks (the views not swapped, every point inside its
-view's distortion table) -> calibration (3D cm) -> trimmed to the frames where every point
-is tracked -> gaps filled -> horizontal plane -> robot segmentation (8 joints) and animal
-segmentation (16 trunk vertebrae) -> joint angles -> smoothing (`signals`) over the whole
-cycles -> amplitudes, sine fits, lags, frequency -> speed, lateral displacement.
+view's distortion table) -> horizontal positions (cm; `depth`: both views, or the top view
+at an estimated depth) -> the reference points' short gaps filled in time -> robot
+segmentation (8 joints) and animal segmentation (16 trunk vertebrae) of every frame, each
+frame's spine curve through the points it has -> the frames used (`frame_rule`: trimmed at
+the edges, holes inside) -> joint angles -> smoothing (`signals`) over the whole cycles,
+through the holes -> amplitudes, sine fits, lags, frequency -> speed, lateral displacement.
 """
 
 from __future__ import annotations
@@ -17,11 +19,10 @@ import numpy as np
 
 from salamuscle import analysis
 from salamuscle.base.errors import InputError
-from salamuscle.tracking import segmentation, signals
+from salamuscle.tracking import depth, frame_rule, segmentation, signals
 from salamuscle.tracking.tracks import TrackingWarning, Tracks
 
 SPINE_ROLE = re.compile(r"spine_(\d+)$")
-MIN_FRAMES = 5  # fewer frames with every point tracked cannot be smoothed or cut in cycles
 # A top view sees the body's lateral wave, a side view mostly a straight body: the side
 # view's bend at least SWAPPED_RATIO times the top view's, and above tracking noise
 # (SWAPPED_MIN_BEND of the body's length), means the two views were exchanged.
@@ -42,8 +43,12 @@ class TrialKinematics:
     ``animal_amplitude_rad`` (16,) at the animal's trunk joints, ``animal_positions_l`` and
     ``robot_positions_l`` their positions in L behind the head base; ``smoothing`` the
     method (harmonics, gcv, csaps, or p=...) and ``smoothing_parameter`` (8,) per joint
-    (the number of harmonics, or the csaps p); ``interpolated`` how many point positions
-    were filled in; ``first_frame``, ``last_frame`` the video frames analysed after
+    (the number of harmonics, or the csaps p); in the frames used, ``interpolated`` how
+    many reference-point positions were filled in time, ``depth_estimated`` how many
+    positions the top view alone gave (`depth`), ``spine_points_dropped`` how many spine
+    positions were missing and left out of their frame's curve; ``left_out`` how many
+    frames of ``frames`` were left out (their ``angles`` NaN; the smoothing fits through
+    them, `frame_rule`); ``first_frame``, ``last_frame`` the video frames analysed after
     trimming; ``trimmed`` the sentence saying why the trial was trimmed ("" if it was not);
     ``notes`` every warning raised for the trial."""
 
@@ -67,6 +72,9 @@ class TrialKinematics:
     smoothing: str
     smoothing_parameter: np.ndarray
     interpolated: int
+    depth_estimated: int
+    spine_points_dropped: int
+    left_out: int
     first_frame: int
     last_frame: int
     trimmed: str
@@ -75,20 +83,21 @@ class TrialKinematics:
 
 def lateral_bend(px: np.ndarray) -> float:
     """How much a chain of points bends in one view: per frame, the RMS distance of the
-    points ``px`` (F, K, 2) from their principal axis divided by their extent along it, the
-    median over the frames where every point is tracked (NaN if none is). Scale-free, so
-    two views with different magnifications compare."""
+    points ``px`` (F, K, 2) tracked in that frame from their principal axis divided by
+    their extent along it, the median over the frames where at least half of the points
+    (and 3) are tracked (NaN if none). Scale-free, so two views with different
+    magnifications compare; points lost at random thin the chain but do not bend it."""
     px = np.asarray(px, dtype=float)
-    full = np.isfinite(px).all(axis=(1, 2))
-    if not full.any():
-        return float("nan")
-    centred = px[full] - px[full].mean(axis=1, keepdims=True)
-    _, _, axes = np.linalg.svd(centred, full_matrices=False)  # axes[:, 0]: the body axis
-    along = np.einsum("fkd,fd->fk", centred, axes[:, 0])
-    across = np.einsum("fkd,fd->fk", centred, axes[:, 1])
-    extent = np.ptp(along, axis=1)
-    bend = np.sqrt(np.mean(across**2, axis=1)) / np.where(extent > 0, extent, np.nan)
-    return float(np.nanmedian(bend))
+    seen = np.isfinite(px).all(axis=2)
+    bends = []
+    for f in np.flatnonzero(seen.sum(axis=1) >= max(3, 0.5 * px.shape[1])):
+        points = px[f, seen[f]]
+        centred = points - points.mean(axis=0)
+        _, _, axes = np.linalg.svd(centred, full_matrices=False)  # axes[0]: the body axis
+        extent = np.ptp(centred @ axes[0])
+        if extent > 0:
+            bends.append(np.sqrt(np.mean((centred @ axes[1]) ** 2)) / extent)
+    return float(np.median(bends)) if bends else float("nan")
 
 
 def _roles(tracks: Tracks) -> list[str]:
@@ -124,11 +133,18 @@ def analyse_trial(
     ``calibration`` a `calibration.Calibration`, ``fps`` the video's frame rate (frames/s),
     ``smoothing`` as `signals.check_smoothing` (None: `signals.DEFAULT_SMOOTHING`).
 
+    Which positions and frames are used is `frame_rule`'s rule: a point the side view
+    lost is placed by the top view at an estimated depth (`depth`); any point missing for
+    at most ``max_gap`` tracked frames in a row is filled in time; a spine point still
+    missing is left out of its frame's curve; a frame still lacking a reference point
+    (snout tip, spine_1, hips) is left out. Left-out frames at the edges trim the trial,
+    inside they are holes the smoothing fits through (each with a `TrackingWarning`; the
+    gap filling does not extrapolate across the trial's edges).
+
     Refused (InputError, prefixed with ``name``): views that look swapped, a tracked point
-    outside its view's distortion table, fewer than `MIN_FRAMES` frames with every point
-    tracked, a gap longer than ``max_gap``. A trial whose first or last frames lack a point
-    is trimmed to the frames where every point is tracked, with a `TrackingWarning`: the
-    gap filling does not extrapolate across the trial's edges."""
+    outside its view's distortion table, a reference point never tracked, fewer than
+    `frame_rule.MIN_FRAMES` frames used or fewer than `frame_rule.MIN_USED_SHARE` of those
+    between the first and the last used, less than one cycle."""
     try:
         return _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve)
     except InputError as exc:
@@ -168,52 +184,26 @@ def _check_distortion(calibration, pixels: dict, roles: list[str], frames: np.nd
             )
 
 
-def _views_missing(pixels: dict, row: int, point: int) -> str:
-    """Which views miss ``point`` in ``row``: 'the top view', 'both views'."""
-    gone = [v for v, px in pixels.items() if not np.isfinite(px[row, point]).all()]
-    return f"the {gone[0]} view" if len(gone) == 1 else "both views"
+def _bridged(time: np.ndarray, angles: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """``angles`` (T, n) with the rows not ``used`` interpolated linearly in ``time`` (s)."""
+    out = np.array(angles, dtype=float)
+    for j in range(out.shape[1]):
+        out[~used, j] = np.interp(time[~used], time[used], out[used, j])
+    return out
 
 
-def _why(tracked, pixels, roles, frames, rows: range, before: bool) -> str:
-    """The points untracked in ``rows`` (the frames cut off), nearest the kept frames
-    first, each with its frame nearest them: 'spine_3 is untracked in the top view up to
-    frame 10 and snout_tip in both views up to frame 7'."""
-    nearest = {}
-    for p in np.flatnonzero(~tracked[list(rows)].all(axis=0)):
-        gone = [r for r in rows if not tracked[r, p]]
-        nearest[p] = max(gone) if before else min(gone)
-    order = sorted(nearest, key=lambda p: -nearest[p] if before else nearest[p])
-    side = "up to" if before else "from"
-    parts = [
-        f"{roles[p]} in {_views_missing(pixels, nearest[p], p)} {side} frame {frames[nearest[p]]}"
-        for p in order
+def _never_tracked(plane: np.ndarray, roles: list[str]) -> str:
+    """The sentence naming spine points tracked in no frame (the curves go without them)."""
+    never = [
+        role
+        for p, role in enumerate(roles)
+        if role not in frame_rule.REFERENCE_ROLES and not np.isfinite(plane[:, p]).any()
     ]
-    if len(parts) > 3:
-        parts = [*parts[:2], f"{len(parts) - 2} more points"]
-    parts[0] = parts[0].replace(" in ", " is untracked in ", 1)
-    return parts[0] if len(parts) == 1 else ", ".join(parts[:-1]) + " and " + parts[-1]
-
-
-def _trim(world, pixels, roles, frames) -> tuple[int, int, str]:
-    """(start, stop, sentence): from the first to the last frame with every point tracked."""
-    tracked = np.isfinite(world).all(axis=2)
-    start, stop = signals.edge_trim(tracked)
-    if stop - start < MIN_FRAMES:
-        raise InputError(
-            f"only {max(stop - start, 0)} of its {frames.size} frames lie between the first "
-            f"and the last frame where every point is tracked; at least {MIN_FRAMES} are needed."
-        )
-    if start == 0 and stop == frames.size:
-        return start, stop, ""
-    why = []
-    for rows, before in ((range(0, start), True), (range(stop, frames.size), False)):
-        if len(rows):
-            why.append(_why(tracked, pixels, roles, frames, rows, before))
+    if not never:
+        return ""
     return (
-        start,
-        stop,
-        f"trimmed to frames {frames[start]} to {frames[stop - 1]} of {frames[0]} to "
-        f"{frames[-1]}, as {'; and '.join(why)} (gaps are not extrapolated across the edges)",
+        f"{', '.join(never)} {'is' if len(never) == 1 else 'are'} tracked in no frame (in the "
+        "top view); the spine curves go without" + (" it" if len(never) == 1 else " them")
     )
 
 
@@ -229,18 +219,17 @@ def _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve) -> Trial
     pixels = {view: np.asarray(tracks.views[view])[:, index] for view in ("top", "side")}
     _check_views(pixels["top"], pixels["side"], roles)
     _check_distortion(calibration, pixels, roles, tracks.frames)
-    world = calibration.reconstruct(pixels["top"], pixels["side"])
-    start, stop, trimmed = _trim(world, pixels, roles, tracks.frames)
-    notes = []
-    if trimmed:
-        notes.append(f"trial {name}: {trimmed}." if name else f"{trimmed}.")
-        warnings.warn(notes[-1], TrackingWarning, stacklevel=3)
-    frames = tracks.frames[start:stop]
-    world, filled = signals.fill_gaps(world[start:stop], roles, max_gap, frames)
-    time = frames / fps
-    plane = world[..., :2]  # the horizontal projection (x, y)
+    top_seen, side_seen = (np.isfinite(pixels[v]).all(axis=2) for v in ("top", "side"))
+    fill = depth.horizontal_positions(calibration, pixels["top"], pixels["side"])
+    # A point the side view lost keeps the top view's measurement (at an estimated
+    # depth); then every point's short gaps are filled in time (exact for a smooth path,
+    # and what the pipeline always did); a spine point still missing is left out of its
+    # frame's curve, a frame whose reference point is still missing is left out.
+    plane, filled = signals.fill_short_gaps(fill.plane, max_gap, tracks.frames)
     snout, hip_l, hip_r, spine = plane[:, 0], plane[:, 1], plane[:, 2], plane[:, 3:]
-    robot = segmentation.segment(snout, spine, hip_l, hip_r, curve=curve, frames=frames)
+    robot = segmentation.segment(
+        snout, spine, hip_l, hip_r, curve=curve, frames=tracks.frames, skip=True
+    )
     animal = segmentation.segment(
         snout,
         spine,
@@ -249,15 +238,35 @@ def _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve) -> Trial
         segmentation.ANIMAL_TRUNK_VERTEBRAE,
         segmentation.ANIMAL_TRUNK_VERTEBRAE,
         curve,
-        frames,
+        tracks.frames,
+        skip=True,
     )
+    skipped = {**animal.skipped, **robot.skipped}
+    chosen = frame_rule.choose(plane, top_seen, side_seen, roles, tracks.frames, skipped, max_gap)
+    notes = []
+    prefix = f"trial {name}: " if name else ""
+    for sentence in (chosen.trimmed, chosen.left_out, _never_tracked(plane, roles)):
+        if sentence:
+            notes.append(f"{prefix}{sentence}.")
+            warnings.warn(notes[-1], TrackingWarning, stacklevel=3)
+    trimmed = chosen.trimmed
+    keep = slice(chosen.start, chosen.stop)
+    used = chosen.used
+    frames = tracks.frames[keep]
+    time = frames / fps
+    step = float(np.median(np.diff(time)))
+    robot_angles, animal_angles = robot.angles[keep], animal.angles[keep]
+    spine_rows = plane[keep, 3:]
+    dropped = int((~np.isfinite(spine_rows).all(axis=2))[used].sum())
 
     # The frequency first, from a sine fit (of the raw angles for the periodic fit, which
     # needs it; of the smoothed ones otherwise, as the thesis did), then the whole cycles.
+    # The sine fit starts from an FFT of evenly spaced samples: frames left out are bridged
+    # by straight lines for it alone.
     if smoothing == "harmonics":
-        first = analysis.sine_fit(time, robot.angles)
+        first = analysis.sine_fit(time, _bridged(time, robot_angles, used))
     else:
-        smoothed_all, parameter = signals.smooth(time, robot.angles, smoothing)
+        smoothed_all, parameter = signals.smooth(time[used], robot_angles[used], smoothing, at=time)
         first = analysis.sine_fit(time, smoothed_all)
     frequency = float(np.median(first.frequency))
     if not frequency > 0:
@@ -269,20 +278,27 @@ def _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve) -> Trial
             raise
         raise InputError(f"{trimmed}, and then {exc}") from None
     t = time[cycles]
+    ok = used[cycles]
     if smoothing == "harmonics":
-        smoothed, parameter = signals.harmonic_smooth(t, robot.angles[cycles], frequency)
-        animal_smoothed, _ = signals.harmonic_smooth(t, animal.angles[cycles], frequency)
+        smoothed, parameter = signals.harmonic_smooth(
+            t[ok], robot_angles[cycles][ok], frequency, at=t, step=step
+        )
+        animal_smoothed, _ = signals.harmonic_smooth(
+            t[ok], animal_angles[cycles][ok], frequency, at=t, step=step
+        )
     else:
         smoothed = smoothed_all[cycles]
         # The animal's angles get the robot's p, so that the two segmentations compare.
-        animal_smoothed = signals.smooth(time, animal.angles, float(parameter[0]))[0][cycles]
+        animal_smoothed = signals.smooth(
+            time[used], animal_angles[used], float(parameter[0]), at=time
+        )[0][cycles]
     fit = analysis.sine_fit(t, smoothed)
     lags = analysis.phase_lags(fit.phase)
     amplitude = 0.5 * (smoothed.max(axis=0) - smoothed.min(axis=0))
     animal_amplitude = 0.5 * np.ptp(animal_smoothed, axis=0)
 
-    distance, speed, frame = signals.path_speed(t, robot.points[cycles])
-    reference = float(np.median(robot.reference))
+    distance, speed, frame = signals.path_speed(t[ok], robot.points[keep][cycles][ok])
+    reference = float(np.median(robot.reference[keep][used]))
     positions_robot = (
         np.arange(segmentation.ROBOT_SEGMENTS) / segmentation.ROBOT_SEGMENTS_PER_REFERENCE
     )
@@ -293,7 +309,7 @@ def _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve) -> Trial
         name=name or tracks.source,
         frames=frames[cycles],
         time=t,
-        angles=robot.angles[cycles],
+        angles=robot_angles[cycles],
         smoothed=smoothed,
         amplitude_rad=amplitude,
         fit=fit,
@@ -309,7 +325,10 @@ def _analyse(tracks, calibration, fps, name, smoothing, max_gap, curve) -> Trial
         robot_positions_l=positions_robot,
         smoothing=smoothing if isinstance(smoothing, str) else f"p={smoothing:g}",
         smoothing_parameter=np.asarray(parameter, dtype=float),
-        interpolated=filled,
+        interpolated=int(filled[keep][used].sum()),
+        depth_estimated=int(fill.estimated[keep][used].sum()),
+        spine_points_dropped=dropped,
+        left_out=int((~ok).sum()),
         first_frame=int(frames[0]),
         last_frame=int(frames[-1]),
         trimmed=trimmed,
