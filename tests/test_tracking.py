@@ -7,6 +7,7 @@ import sys
 
 import numpy as np
 import pytest
+from chain import chain
 from clirun import cli
 
 from salamuscle.base.errors import InputError
@@ -17,23 +18,10 @@ from salamuscle.tracking.pipeline import run_kinematics
 TRUTH = synthetic.SyntheticSwim()
 
 
-def _chain(angles, d=1.0, head=1.2, extra=4, per_link=3):
-    """A straight-link body along -x with the given joint angles (rad), as spine points."""
-    heading = np.concatenate([[0.0], -np.cumsum(np.concatenate([angles, np.zeros(extra)]))])
-    forward = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    joints = np.vstack([[0.0, 0.0], -np.cumsum(d * forward[1:], axis=0)])
-    f = np.arange(per_link) / per_link
-    spine = joints[:-1, None] + f[None, :, None] * (joints[1:, None] - joints[:-1, None])
-    spine = np.vstack([spine.reshape(-1, 2), joints[-1:]])
-    mid = 0.5 * (joints[4] + joints[5])
-    left = np.array([-forward[5, 1], forward[5, 0]])
-    return head * forward[0], spine, mid + 0.3 * left, mid - 0.3 * left
-
-
 @pytest.mark.parametrize("curve", ["linear", "cubic"])
 def test_segmentation_of_a_known_chain(curve):
     angles = np.array([0.1, -0.2, 0.15, 0.3, -0.1, 0.05, 0.2, -0.25])
-    snout, spine, hip_l, hip_r = _chain(angles)
+    snout, spine, hip_l, hip_r = chain(angles)
     points, measured, reference = segmentation.segment_frame(
         snout, spine, hip_l, hip_r, curve=curve
     )
@@ -44,14 +32,14 @@ def test_segmentation_of_a_known_chain(curve):
 
 
 def test_a_straight_body_has_no_joint_angles_and_16_vertebrae_fit_in_l():
-    snout, spine, hip_l, hip_r = _chain(np.zeros(8))
+    snout, spine, hip_l, hip_r = chain(np.zeros(8))
     seg = segmentation.segment(snout[None], spine[None], hip_l[None], hip_r[None], 16, 16)
     np.testing.assert_allclose(seg.angles, 0.0, atol=1e-12)
     assert seg.segment_length[0] == pytest.approx(4.5 / 16)
 
 
 def test_segmentation_refuses_a_short_spine_and_no_hip_crossing():
-    snout, spine, hip_l, hip_r = _chain(np.zeros(8), extra=0)
+    snout, spine, hip_l, hip_r = chain(np.zeros(8), extra=0)
     with pytest.raises(InputError, match="track further down the tail"):
         segmentation.segment_frame(snout, spine[:20], hip_l, hip_r)
     with pytest.raises(InputError, match="never crosses"):

@@ -3,30 +3,17 @@ known joint angles, world points projected through a known calibration, a known 
 
 import numpy as np
 import pytest
+from chain import chain
 
 from salamuscle.base.errors import InputError
 from salamuscle.tracking import depth, frame_rule, segmentation, signals, synthetic
 from salamuscle.tracking.calibration import Calibration
 
-
-def _chain(angles, d=1.0, head=1.2, extra=4, per_link=3):
-    """A straight-link body along -x with the given joint angles (rad), as spine points."""
-    heading = np.concatenate([[0.0], -np.cumsum(np.concatenate([angles, np.zeros(extra)]))])
-    forward = np.stack([np.cos(heading), np.sin(heading)], axis=1)
-    joints = np.vstack([[0.0, 0.0], -np.cumsum(d * forward[1:], axis=0)])
-    f = np.arange(per_link) / per_link
-    spine = joints[:-1, None] + f[None, :, None] * (joints[1:, None] - joints[:-1, None])
-    spine = np.vstack([spine.reshape(-1, 2), joints[-1:]])
-    mid = 0.5 * (joints[4] + joints[5])
-    left = np.array([-forward[5, 1], forward[5, 0]])
-    return head * forward[0], spine, mid + 0.3 * left, mid - 0.3 * left
-
-
 ANGLES = np.array([0.1, -0.2, 0.15, 0.3, -0.1, 0.05, 0.2, -0.25])
 
 
 def test_a_frame_curve_goes_without_its_missing_spine_points():
-    snout, spine, hip_l, hip_r = _chain(ANGLES)
+    snout, spine, hip_l, hip_r = chain(ANGLES)
     # Points between two joints (every third point is a joint): the polyline through the
     # others is the same body, so the angles stay exact.
     holed = spine.copy()
@@ -42,7 +29,7 @@ def test_a_frame_curve_goes_without_its_missing_spine_points():
 
 
 def test_frames_that_cannot_be_segmented_are_skipped_with_their_reason():
-    snout, spine, hip_l, hip_r = _chain(ANGLES)
+    snout, spine, hip_l, hip_r = chain(ANGLES)
     frames = 3
     spines = np.repeat(spine[None], frames, axis=0)
     spines[1, 20:] = np.nan  # too short to hold 8 segments
