@@ -1,16 +1,18 @@
-"""One thesis fitting run end to end: PSO, 200 particles x 200 iterations, 10 s of
-swimming each, salamander robot with its tail, Full space, 1 Hz, at the fit's default
-search step (docs/fitting.md) or the one given, into a throw-away store.
+"""One fitting run end to end, as `salamuscle fit` runs it with its defaults (CMA-ES,
+48 sets x 300 iterations at the swim's own step) or, with ``--thesis``, the thesis'
+protocol (PSO, 200 particles x 200 iterations): 10 s of swimming each, salamander robot
+with its tail, Full space, 1 Hz, into a throw-away store.
 
-    python benchmarks/protocol.py [--iterations N] [--population P] [--optimizer pso|cmaes]
-        [--dt S] [--integrator euler|bdf2|extrapolated] [--seed K] [--target-error E]
+    python benchmarks/protocol.py [--thesis] [--iterations N] [--population P]
+        [--optimizer pso|cmaes] [--dt S] [--integrator euler|bdf2|extrapolated] [--seed K]
+        [--target-error E]
 
 The engine is compiled (or loaded from numba's cache) before the clock starts. The last
 two lines are exactly ``protocol_wall_seconds=T population=P iterations=N dt=S
 integrator=I`` and ``time_to_error_seconds=T error=E``: the wall time until the best set's
 error (at the search step, as the run store keeps it) first reached E (0.127, the thesis'
-best, by default), ``nan`` if it never did. Goal: the thesis' error at the default step
-(``--dt 0.002 --integrator bdf2``) in 60 s or less on the 2-core development machine.
+best, by default), ``nan`` if it never did. Goal: the thesis' error at the default step in
+60 s or less on the 2-core development machine.
 """
 
 import argparse
@@ -29,18 +31,24 @@ THESIS_ERROR = 0.127  # thesis 4.4: the best of its fits
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--iterations", type=int, default=defaults.ITERATIONS)
-    parser.add_argument("--population", type=int, default=defaults.POPULATION)
-    parser.add_argument("--optimizer", default="pso", choices=("pso", "cmaes"))
+    parser.add_argument("--thesis", action="store_true", help="PSO 200 x 200, the thesis'")
+    parser.add_argument("--iterations", type=int)
+    parser.add_argument("--population", type=int)
+    parser.add_argument("--optimizer", choices=("pso", "cmaes"))
     parser.add_argument("--dt", type=float, default=defaults.SEARCH_DT, help="search step (s)")
     parser.add_argument("--integrator", default=defaults.SEARCH_INTEGRATOR, choices=INTEGRATORS)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--target-error", type=float, default=THESIS_ERROR)
     args = parser.parse_args()
+    protocol = (
+        (defaults.THESIS_OPTIMIZER, defaults.THESIS_POPULATION, defaults.THESIS_ITERATIONS)
+        if args.thesis
+        else (defaults.OPTIMIZER, defaults.POPULATION, defaults.ITERATIONS)
+    )
     config = FitConfig(
-        population=args.population,
-        iterations=args.iterations,
-        optimizer=args.optimizer,
+        optimizer=args.optimizer or protocol[0],
+        population=args.population or protocol[1],
+        iterations=args.iterations or protocol[2],
         dt=args.dt,
         integrator=args.integrator,
         seed=args.seed,
@@ -70,8 +78,8 @@ def main() -> None:
             wall = time.perf_counter() - start
     print(f"best fitness {result.best_fitness:.6g} after {result.iterations_done} iterations")
     print(
-        f"protocol_wall_seconds={wall:.1f} population={args.population} "
-        f"iterations={args.iterations} dt={args.dt:g} integrator={args.integrator}"
+        f"protocol_wall_seconds={wall:.1f} population={config.population} "
+        f"iterations={config.iterations} dt={config.dt:g} integrator={config.integrator}"
     )
     print(f"time_to_error_seconds={reached:.1f} error={args.target_error:g}")
 

@@ -1,25 +1,22 @@
-"""The 30-segment model fitted: CMA-ES on the realistic-30 robot with its tail, Full space
-(88 dimensions), 1 Hz, 10 s per particle (error from 5 s), against thesis table 2.1
-carried along the body to its 29 joints (docs/fitting.md, "Targets for other robots").
+"""The 30-segment model fitted: CMA-ES on the realistic-30 robot with its tail, the Full
+space (88 dimensions) or another (``--space profile``, 32), 1 Hz, 10 s per particle (error
+from 5 s), against thesis table 2.1 carried along the body to its 29 joints (docs/fitting.md,
+"Targets for other robots"), at the robot's own swim step (BDF2, 0.25 ms) unless told.
 The same fit as
 
-    salamuscle fit --robot realistic-30 --optimizer cmaes --population 100 --iterations 200 \\
-        --dt 0.0005 --integrator euler --seed 1 --store STORE --name realistic30-cmaes
+    salamuscle fit --robot realistic-30 --population 100 --iterations 200 --seed 1 \\
+        --store STORE --name realistic30-cmaes
 
 Run it as
 
     python benchmarks/realistic30_fit.py [--population 100] [--iterations 200] [--seed 1]
+        [--space full] [--dt S] [--integrator bdf2] [--name NAME]
         [--store /tmp/realistic30/runs.sqlite] [--max-minutes M]
 
-It took 43 min (2589 s of iterations, 20 000 swims, error 0.2922) on the 2-core
-development machine shared with other jobs (docs/fitting.md, "The 30-segment model
-fitted"). To shorten it: ``--iterations 20`` (a tenth), ``--population 50``, or
-``--max-minutes M``, which stops the run after the iteration that passes M minutes. The
-figures to compare across machines are the evaluations and simulated steps, not seconds.
-A run stopped or killed resumes where it stopped when the same command is given again
-with the same store. The search step is 0.5 ms, first order (euler): the model's 2.85 cm
-segments blow up at the 9-segment fit's 2 ms for every set tried and at 1 ms for three
-sets in four, and at 0.5 ms euler is much nearer the converged error than BDF2.
+``--max-minutes M`` stops the run after the iteration that passes M minutes (the issue's
+budget is 10); a run stopped or killed resumes where it stopped when the same command is
+given again with the same store and name. The figures to compare across machines are the
+evaluations and simulated steps, not seconds.
 
 It prints, after the fit: the fit's wall time (the stored iterations' sum, s), the number
 of evaluations (particle swims) and of simulated steps, the best set's error (the thesis'
@@ -57,8 +54,12 @@ def main() -> None:
     parser.add_argument("--population", type=int, default=100)
     parser.add_argument("--iterations", type=int, default=200)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--dt", type=float, default=5e-4, help="search step (s)")
-    parser.add_argument("--integrator", default="euler", help="search integrator")
+    parser.add_argument("--space", default="full")
+    parser.add_argument(
+        "--dt", type=float, default=None, help="search step (s); default: the robot's own"
+    )
+    parser.add_argument("--integrator", default="bdf2", help="search integrator")
+    parser.add_argument("--name", default=NAME, help="the run's name in the store")
     parser.add_argument("--store", type=Path, default=Path("/tmp/realistic30/runs.sqlite"))
     parser.add_argument(
         "--max-minutes",
@@ -69,6 +70,7 @@ def main() -> None:
     args = parser.parse_args()
     config = FitConfig(
         robot="realistic-30",
+        space=args.space,
         optimizer="cmaes",
         population=args.population,
         iterations=args.iterations,
@@ -78,10 +80,10 @@ def main() -> None:
     )
     args.store.parent.mkdir(parents=True, exist_ok=True)
     with RunStore(args.store) as store:
-        resume = NAME in store.names()
-        if resume and FitConfig.from_dict(store.run(NAME).config) != config:
-            raise SystemExit(f"{args.store} holds a {NAME} run with other settings.")
-        if not resume or store.run(NAME).status != "done":
+        resume = args.name in store.names()
+        if resume and FitConfig.from_dict(store.run(args.name).config) != config:
+            raise SystemExit(f"{args.store} holds a {args.name} run with other settings.")
+        if not resume or store.run(args.name).status != "done":
             # Compile (or load numba's cache) outside the timed iterations.
             warm_up = FitConfig(
                 robot="realistic-30",
@@ -89,7 +91,7 @@ def main() -> None:
                 iterations=1,
                 duration=1.0,
                 transient=0.0,
-                dt=args.dt,
+                dt=config.dt,
                 integrator=args.integrator,
             )
             with tempfile.TemporaryDirectory() as folder, RunStore(Path(folder) / "w.sqlite") as w:
@@ -98,7 +100,7 @@ def main() -> None:
             run_fit(
                 config,
                 store,
-                NAME,
+                args.name,
                 resume=resume,
                 progress=lambda r: print(
                     f"iteration {r.iteration}/{r.iterations}: best fitness "
@@ -111,14 +113,14 @@ def main() -> None:
                     and time.perf_counter() - start > 60 * args.max_minutes
                 ),
             )
-        record = store.run(NAME)
-        wall = float(store.history(NAME).wall_s.sum())
+        record = store.run(args.name)
+        wall = float(store.history(args.name).wall_s.sum())
     space, objective = config.build()
     params = best_parameters(config, record.best_unit)
     steps = round(config.duration / config.dt)
     evaluations = config.population * record.iterations
     print(
-        f"robot realistic-30 ({objective.robot.n_joints} actuated joints), Full space "
+        f"robot realistic-30 ({objective.robot.n_joints} actuated joints), space {config.space} "
         f"({space.dimension} dimensions), CMA-ES {config.population} x {record.iterations}, "
         f"{config.duration:g} s per swim at {config.dt * 1e3:g} ms ({config.integrator})"
     )

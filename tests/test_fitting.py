@@ -492,13 +492,33 @@ def test_fit_takes_the_water_and_the_moment_arm_to_its_objective_and_store(tmp_p
     assert not (tmp_path / "other.sqlite").exists()
 
 
+def test_a_fit_searches_at_the_step_and_integrator_its_swim_takes():
+    """What a fit stores is what `swim` prints: unless told, the search takes the robot's
+    own swim step (realistic-30's finer one included) and the swim's integrator, and the
+    configuration keeps the step it resolved."""
+    from salamuscle.simulate import DEFAULT_INTEGRATOR
+    from salamuscle.swim import prepare_swim
+
+    for robot in ("salamander", "realistic-30"):
+        config = FitConfig(robot=robot)
+        body = morphology.load_robot(robot)
+        assert config.dt == prepare_swim(body, None, 1.0).dt
+        assert config.integrator == DEFAULT_INTEGRATOR
+        assert FitConfig.from_dict(config.to_dict()).dt == config.dt
+        objective = Objective(body, thesis_space("full", body), thesis_target())
+        assert (objective.dt, objective.integrator) == (config.dt, DEFAULT_INTEGRATOR)
+    assert FitConfig(robot="realistic-30").dt < DEFAULT_DT  # its own, finer step
+
+
 def test_a_fit_whose_every_set_blows_up_stops_with_one_sentence(tmp_path):
-    """realistic-30's light links are not stable at the Euler 4 ms search step: the run is
-    refused at its first iteration instead of ending 'done' with fitness 0."""
+    """realistic-30's light links are not stable at Euler 4 ms (the search step before the
+    fit searched at the swim's): the run is refused at its first iteration instead of
+    ending 'done' with fitness 0."""
     store = tmp_path / "runs.sqlite"
     refused = run(
         "fit", "--robot", "realistic-30", "--population", "4", "--iterations", "2",
-        "--duration", "3", "--transient", "1", "--store", store, "--name", "r30",
+        "--duration", "3", "--transient", "1", "--dt", "0.004", "--integrator", "euler",
+        "--store", store, "--name", "r30",
     )  # fmt: skip
     assert refused.returncode == 2, refused.stdout
     assert "all of the 4 sets of iteration 1 stopped being finite" in refused.stderr
@@ -524,7 +544,13 @@ class _Blowing:
         fitness = np.where(np.isfinite(error), 1.0 / error, 0.0)
         nj = objective.robot.n_joints
         return Evaluation(
-            fitness, error, np.ones(n), np.full(n, np.nan), np.zeros((n, nj)), np.ones((n, nj, 2))
+            fitness,
+            error,
+            np.ones(n),
+            np.full(n, np.nan),
+            np.zeros((n, nj)),
+            np.ones((n, nj, 2)),
+            np.full(n, np.nan),
         )
 
 

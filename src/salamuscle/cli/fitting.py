@@ -116,9 +116,13 @@ def fit(
         ),
     ] = "full",
     frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
-    population: Annotated[int, typer.Option(help="Particles per iteration.")] = defaults.POPULATION,
+    population: Annotated[
+        int, typer.Option(help="Sets (particles) per iteration.")
+    ] = defaults.POPULATION,
     iterations: Annotated[int, typer.Option(help="Iterations.")] = defaults.ITERATIONS,
-    optimizer: Annotated[str, typer.Option(help="pso or cmaes.")] = "pso",
+    optimizer: Annotated[
+        str, typer.Option(help="cmaes or pso (the thesis': --population 200 --iterations 200).")
+    ] = defaults.OPTIMIZER,
     seed: Annotated[int, typer.Option(help="Random seed (same seed, same result).")] = 0,
     duration: Annotated[
         float, typer.Option(help="Simulated time per particle (s).")
@@ -126,7 +130,9 @@ def fit(
     transient: Annotated[
         float, typer.Option(help="Time before the error counts (s).")
     ] = analysis.DEFAULT_TRANSIENT,
-    dt: Annotated[float, typer.Option(help="Search step (s).")] = defaults.SEARCH_DT,
+    dt: Annotated[
+        float | None, typer.Option(help="Search step (s); default: the robot's swim step.")
+    ] = defaults.SEARCH_DT,
     integrator: Annotated[
         str, typer.Option(help="Search integrator: euler, bdf2 or extrapolated.")
     ] = defaults.SEARCH_INTEGRATOR,
@@ -167,6 +173,21 @@ def fit(
     water: WaterOption = None,
     moment_arm: MomentArmOption = "thesis",
     emg_wave_speed: EmgWaveSpeedOption = 1.0,
+    timing_weight: Annotated[
+        float,
+        typer.Option(
+            help="Add this many times the timing distance (cycles) of the swim's onsets from "
+            "--timing-reference to the error (0: the thesis' fitness); the run keeps the front "
+            "of error against timing distance."
+        ),
+    ] = 0.0,
+    timing_reference: Annotated[
+        str | None,
+        typer.Option(
+            help="Reference onsets: 'published' (the fish onsets, default) or a CSV with "
+            "position_bl, onset_after_longest_cycles (study inverse writes needed_timing.csv)."
+        ),
+    ] = None,
     scheduler: SchedulerOption = None,
 ) -> None:
     """Fit the muscle parameters so that the robot swims like the salamander."""
@@ -198,6 +219,8 @@ def fit(
             water=water_options(water),
             moment_arm=moment_arm,
             emg_wave_speed=emg_wave_speed,
+            timing_weight=timing_weight,
+            timing_reference=timing_reference,
         )
         config.build()  # every input is checked before the store is touched
         name = name or (
@@ -306,6 +329,20 @@ def runs_show(name: str, store: StoreOption = STORE) -> None:
             f"time lag {p['time_lag']:.4g} s; {history.wall_s.sum():.0f} s of computing so far"
         )
         _print_limits(r.best_evaluation)
+        _print_front(r.best_evaluation)
+
+
+def _print_front(evaluation: dict | None) -> None:
+    """A timing run's front: the evaluated sets no other beats in error and timing."""
+    front = (evaluation or {}).get("front")
+    if not front:
+        return
+    table = Table(title="Front: error against timing distance")
+    for col in ("error", "timing distance (cycles)"):
+        table.add_column(col, justify="right")
+    for point in front:
+        table.add_row(f"{point['error']:.4g}", f"{point['timing_distance']:.4g}")
+    console.print(table)
 
 
 def _print_limits(evaluation: dict | None) -> None:

@@ -1,4 +1,4 @@
-"""`salamuscle study timing`: studies over many fits, each into one report."""
+"""`salamuscle study timing` and `study inverse`: studies, each into one report."""
 
 from __future__ import annotations
 
@@ -7,7 +7,18 @@ from typing import Annotated
 
 import typer
 
-from salamuscle.cli.app import OverwriteOption, app, clean_errors, console
+from salamuscle.cli.app import (
+    EmgWaveSpeedOption,
+    MomentArmOption,
+    NoTailOption,
+    OverwriteOption,
+    RobotOption,
+    WaterOption,
+    app,
+    clean_errors,
+    console,
+    water_options,
+)
 from salamuscle.cli.fitting import (
     STORE,
     SchedulerOption,
@@ -70,4 +81,64 @@ def study_timing(
         console.print(f"stopped; the same command resumes the campaign (store {store})")
         return
     console.print(result.study.verdict, highlight=False)
+    console.print(f"wrote {out / 'report.html'} and {out / 'study.json'}")
+
+
+@study_app.command("inverse")
+@clean_errors
+def study_inverse(
+    params: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--params",
+            help="Muscle parameters: a TOML file or a packaged set (repeatable; the first is "
+            "the baseline the sweep varies; default: fitted).",
+        ),
+    ] = None,
+    robot: RobotOption = "salamander",
+    no_tail: NoTailOption = False,
+    target: Annotated[
+        Path | None,
+        typer.Option(
+            help="Target kinematics CSV (default: thesis table 2.1); its sines are imposed."
+        ),
+    ] = None,
+    frequency: Annotated[float, typer.Option(help="Swimming frequency (Hz).")] = 1.0,
+    water: WaterOption = None,
+    moment_arm: MomentArmOption = "thesis",
+    emg_wave_speed: EmgWaveSpeedOption = 1.0,
+    sweep: Annotated[
+        bool,
+        typer.Option("--sweep/--no-sweep", help="Vary the water and the moment arm."),
+    ] = True,
+    out: Annotated[Path, typer.Option("--out", help="Report folder.")] = Path("inverse-study"),
+    overwrite: OverwriteOption = False,
+) -> None:
+    """The activation the body needs to swim the target (static optimisation), its timing
+    against the muscles' length beside the animal's and the fits' EMG; writes report.html
+    and study.json."""
+    from salamuscle.io.parameter_file import load_parameters
+    from salamuscle.model.emg import check_emg_wave_speed
+    from salamuscle.model.morphology import load_robot
+    from salamuscle.model.target import target_from_csv, thesis_target
+    from salamuscle.model.water import Water
+    from salamuscle.studies.inverse import run_inverse_study, write_inverse_study
+
+    check_emg_wave_speed(emg_wave_speed)
+    body = load_robot(robot, not no_tail)
+    sets = [(spec, load_parameters(spec, body)[0]) for spec in (params or ["fitted"])]
+    kinematics = target_from_csv(target, frequency) if target else thesis_target()
+    study = run_inverse_study(
+        body,
+        sets,
+        kinematics,
+        frequency,
+        Water().with_options(**water_options(water)),
+        moment_arm,
+        emg_wave_speed,
+        sweep,
+        progress=lambda text: console.print(text, highlight=False),
+    )
+    write_inverse_study(study, out, overwrite)
+    console.print(study.verdict, highlight=False)
     console.print(f"wrote {out / 'report.html'} and {out / 'study.json'}")

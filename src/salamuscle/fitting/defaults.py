@@ -5,11 +5,20 @@ are the swim's own protocol (`salamuscle.analysis.DEFAULT_DURATION` and
 `DEFAULT_TRANSIENT`): a fit scores its particles as a swim scores its set. A light module
 (no numerical imports)."""
 
-POPULATION = 200  # particles per iteration
-ITERATIONS = 200
-# The search step: first-order at 4 ms ranks fitness like the 0.1 ms reference (Spearman
-# 0.995 over 40 Full-box sets, docs/engine.md) at 5-7 times the speed of the default step.
-SEARCH_DT = 4e-3  # s
-SEARCH_INTEGRATOR = "euler"
+# The search `salamuscle fit` runs unless told: CMA-ES with 48 sets per iteration for 300
+# iterations reaches the thesis' best error (0.127) in about 30 s on the 2-core machine and
+# ends near 0.118, where the thesis' PSO 200 x 200 takes minutes (docs/fitting.md, "The
+# default search").
+OPTIMIZER = "cmaes"
+POPULATION = 48  # sets per iteration
+ITERATIONS = 300
+# The thesis' own protocol (thesis 4.3-4.4), kept for campaigns that reproduce it.
+THESIS_OPTIMIZER = "pso"
+THESIS_POPULATION = 200
+THESIS_ITERATIONS = 200
+# The search step: None is the swim's own (`salamuscle.simulate.default_step`, BDF2), so
+# that the error a fit stores is the one `swim` prints for the exported set.
+SEARCH_DT = None
+SEARCH_INTEGRATOR = "bdf2"
 LIMIT_PENALTY = 0.0  # the thesis' error, with no penalty for joint stops or slack muscles
 STORE = "salamuscle-runs.sqlite"  # the run store's file, in the working folder

@@ -54,8 +54,11 @@ class DaskExecutor:
         blocks = -(-unit.shape[0] // BLOCK)
         per_chunk = BLOCK * max(1, -(-blocks // workers))
         chunks = [unit[i : i + per_chunk] for i in range(0, unit.shape[0], per_chunk)]
-        [remote] = self.client.scatter([objective], broadcast=True)
-        futures = self.client.map(_evaluate_chunk, [remote] * len(chunks), chunks, pure=False)
+        # The objective travels inside each task (a few kB), not scattered ahead: scattered
+        # data lives only on the workers that hold it, so a worker lost mid-iteration (or
+        # during the scatter) would take it along, while a task that carries its inputs is
+        # simply run again on a worker that is left.
+        futures = self.client.map(_evaluate_chunk, [objective] * len(chunks), chunks, pure=False)
         parts = self.client.gather(futures)
         return Evaluation(
             *(

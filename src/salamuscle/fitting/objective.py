@@ -13,13 +13,18 @@ from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.fitting import defaults
 from salamuscle.fitting.spaces import ParameterSpace
+from salamuscle.fitting.timing_objective import (
+    TimingReference,
+    published_reference,
+    timing_distance,
+)
 from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_emg_wave_speed
-from salamuscle.model.joint import check_moment_arm
+from salamuscle.model.joint import check_moment_arm, muscle_lengths
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.target import Target, target_for_robot
 from salamuscle.model.water import Water, link_hydrodynamics
-from salamuscle.simulate import simulate
+from salamuscle.simulate import default_step, simulate
 
 FITNESS = ("inverse-error", "distance-per-error-energy")
 
@@ -31,7 +36,9 @@ class Evaluation:
     window and ``energy_j``, the metabolic energy of all muscles over the run (NaN when the
     fitness does not need it); over the whole run, ``stop_time_s`` (P, n_joints_all), each
     joint's time beyond its mechanical stop, and ``shortest_muscle_length_m``
-    (P, n_actuated, 2), not positive where a muscle's geometry collapsed."""
+    (P, n_actuated, 2), not positive where a muscle's geometry collapsed; the
+    ``timing_distance`` (cycles, `salamuscle.fitting.timing_objective`) of its onsets from
+    the reference, NaN when the fitness has no timing term."""
 
     fitness: np.ndarray
     error: np.ndarray
@@ -39,12 +46,14 @@ class Evaluation:
     energy_j: np.ndarray
     stop_time_s: np.ndarray
     shortest_muscle_length_m: np.ndarray
+    timing_distance: np.ndarray
 
     def summary(self, index: int) -> dict:
         """Particle ``index``'s error and limits, JSON-ready (the run store keeps the best
         one's); a non-finite error is None."""
         return {
             "error": json_ready(self.error[index]),
+            "timing_distance": json_ready(self.timing_distance[index]),
             "stop_time_s": json_ready(self.stop_time_s[index]),
             "shortest_muscle_length_m": json_ready(self.shortest_muscle_length_m[index]),
         }
@@ -64,7 +73,7 @@ class Objective:
     target: Target
     duration: float = analysis.DEFAULT_DURATION
     transient: float = analysis.DEFAULT_TRANSIENT
-    dt: float = defaults.SEARCH_DT
+    dt: float | None = defaults.SEARCH_DT  # None: the robot's swim step
     integrator: str = defaults.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     water: Water = field(default_factory=Water)
@@ -72,14 +81,21 @@ class Objective:
     limit_penalty: float = defaults.LIMIT_PENALTY
     moment_arm: str = "thesis"  # `salamuscle.model.joint.moment_arm`
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED  # BL per cycle, `salamuscle.model.emg`
+    timing_weight: float = 0.0
+    timing_reference: TimingReference | None = None
 
     def __post_init__(self) -> None:
         if self.fitness not in FITNESS:
             raise InputError(f"fitness must be one of {', '.join(FITNESS)}, got {self.fitness!r}.")
         validation.at_least("limit_penalty", self.limit_penalty, 0.0)
+        validation.at_least("timing_weight", self.timing_weight, 0.0)
+        if self.timing_weight > 0 and self.timing_reference is None:
+            object.__setattr__(self, "timing_reference", published_reference())
         check_moment_arm(self.moment_arm)
         check_emg_wave_speed(self.emg_wave_speed)
         link_hydrodynamics(self.robot, self.water)  # refused here, not at the first swarm
+        if self.dt is None:
+            object.__setattr__(self, "dt", default_step(self.robot))
         validation.positive("duration", self.duration, " s")
         validation.at_least("transient", self.transient, 0.0, " s")
         if self.duration - self.transient < 1.0 / self.frequency - 1e-9:
@@ -137,6 +153,12 @@ class Objective:
             on_stop = traj.stop_time.max(axis=1) / self.duration
             collapsed = (shortest <= 0).any(axis=(1, 2))
             penalised = penalised + self.limit_penalty * (on_stop + collapsed)
+        timing = np.full(error.shape, np.nan)
+        if self.timing_weight > 0:
+            timing = timing_distance(
+                self.onsets(traj), self.robot.joint_positions_bl, self.timing_reference
+            )
+            penalised = penalised + self.timing_weight * timing
         energy = np.full(error.shape, np.nan)
         if self.fitness == "inverse-error":
             fitness = 1.0 / penalised
@@ -145,4 +167,25 @@ class Objective:
             with np.errstate(divide="ignore", invalid="ignore"):
                 fitness = distance / (penalised * energy)
         fitness = np.where(traj.ok & ~traj.rang & np.isfinite(fitness), fitness, 0.0)
-        return Evaluation(fitness, error, distance, energy, traj.stop_time, shortest)
+        return Evaluation(fitness, error, distance, energy, traj.stop_time, shortest, timing)
+
+    def onsets(self, traj) -> np.ndarray:
+        """Each set's left-muscle onsets after the unit's longest length (cycles, (P, n);
+        NaN where none, or for a set that failed), as a swim measures them
+        (`salamuscle.analysis.activation_timing` over the window, the unit lengths from
+        the joint geometry and the EMG its set was driven by)."""
+        f = self.frequency
+        window = analysis.analysis_window(traj.time, f, self.transient)
+        time = traj.time[window]
+        params, n = traj.params, self.robot.n_joints
+        rest = self.robot.segment_lengths[:n]
+        out = np.full((traj.ok.size, n), np.nan)
+        for p in np.flatnonzero(traj.ok & ~traj.rang):
+            theta = traj.actuated_angles[p, window]
+            left, right = muscle_lengths(theta, rest, params.r[p])
+            u = traj.inputs.stimulation.at(time - params.time_lag[p])
+            timing = analysis.activation_timing(
+                time, np.stack([left, right], axis=-1), u, theta, self.robot.joint_positions_bl, f
+            )
+            out[p] = timing.onset_phase
+        return out

@@ -26,12 +26,13 @@ from salamuscle.fitting.optimizers import KINDS as OPTIMIZERS
 from salamuscle.fitting.optimizers import make_optimizer, restore
 from salamuscle.fitting.spaces import ParameterSpace, load_space
 from salamuscle.fitting.store import RunStore
+from salamuscle.fitting.timing_objective import load_reference, pareto_front
 from salamuscle.model import morphology
 from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.target import Target, target_from_csv, thesis_target
 from salamuscle.model.water import Water
-from salamuscle.simulate import INTEGRATORS
+from salamuscle.simulate import INTEGRATORS, default_step
 from salamuscle.swim import SwimSetup, prepare_swim
 
 
@@ -45,7 +46,12 @@ class FitConfig:
     `Water.with_options` changes to the default water, ``moment_arm`` the muscles' arm
     (`salamuscle.model.joint.moment_arm`), ``emg_wave_speed`` the speed of the reconstructed EMG's
     wave in BL per cycle (`salamuscle.model.emg.wave_speed_phase_lag_profile`; a store written
-    before it existed reads as the default, 1)."""
+    before it existed reads as the default, 1). ``dt`` None is the robot's own swim step
+    (`salamuscle.simulate.default_step`), resolved when the configuration is made, so the
+    store keeps the step searched. ``timing_weight`` and ``timing_reference`` (a reference
+    CSV, or None for the published fish onsets) add the timing term to the fitness
+    (`salamuscle.fitting.timing_objective`); with a timing term the run also keeps the
+    front of error against timing distance over every set it evaluated."""
 
     robot: str = "salamander"
     tail: bool = True
@@ -53,11 +59,11 @@ class FitConfig:
     frequency: float = 1.0
     population: int = defaults.POPULATION
     iterations: int = defaults.ITERATIONS
-    optimizer: str = "pso"
+    optimizer: str = defaults.OPTIMIZER
     seed: int = 0
     duration: float = analysis.DEFAULT_DURATION
     transient: float = analysis.DEFAULT_TRANSIENT
-    dt: float = defaults.SEARCH_DT
+    dt: float | None = defaults.SEARCH_DT
     integrator: str = defaults.SEARCH_INTEGRATOR
     fitness: str = "inverse-error"
     target: str | None = None
@@ -67,6 +73,8 @@ class FitConfig:
     water: dict = field(default_factory=dict)
     moment_arm: str = "thesis"
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
+    timing_weight: float = 0.0
+    timing_reference: str | None = None
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -87,6 +95,13 @@ class FitConfig:
             raise InputError(f"population must be at least 2, got {self.population}.")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
             raise InputError(f"seed must be a whole number >= 0, got {self.seed!r}.")
+        if not (isinstance(self.timing_weight, int | float) and self.timing_weight >= 0):
+            raise InputError(f"timing_weight must be a number >= 0, got {self.timing_weight!r}.")
+        if self.timing_reference is not None and not self.timing_weight:
+            raise InputError("a timing reference needs a timing weight above 0.")
+        if self.dt is None:
+            step = default_step(morphology.load_robot(self.robot, self.tail))
+            object.__setattr__(self, "dt", step)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -122,6 +137,8 @@ class FitConfig:
             water=Water().with_options(**self.water),
             moment_arm=self.moment_arm,
             emg_wave_speed=self.emg_wave_speed,
+            timing_weight=self.timing_weight,
+            timing_reference=load_reference(self.timing_reference) if self.timing_weight else None,
         )
         return space, objective
 
@@ -260,6 +277,7 @@ def run_fit(
             store.create_run(name, config.to_dict(), __version__, config.seed)
     store.set_status(name, "running")
     best_evaluation = store.run(name).best_evaluation if resume else None
+    front = [] if best_evaluation is None else best_evaluation.get("front", [])
     warned = False
     for iteration in range(start, config.iterations):
         began = time.perf_counter()
@@ -279,6 +297,9 @@ def run_fit(
         leader = int(np.argmax(evaluation.fitness))
         if -evaluation.fitness[leader] == optimizer.best_cost:  # the best is of this swarm
             best_evaluation = evaluation.summary(leader)
+        if config.timing_weight > 0:
+            front = update_front(front, evaluation, unit)
+            best_evaluation = {**(best_evaluation or {}), "front": front}
         best_params = space.decode(optimizer.best_x[None])
         mean_fitness = float(np.mean(evaluation.fitness))
         wall = time.perf_counter() - began
@@ -308,6 +329,19 @@ def run_fit(
             return _result(name, "stopped", iteration + 1, optimizer, space)
     store.set_status(name, "done")
     return _result(name, "done", config.iterations, optimizer, space)
+
+
+def update_front(front: list[dict], evaluation, unit: np.ndarray) -> list[dict]:
+    """The sets no other evaluated set beats in both the kinematic error and the timing
+    distance: ``front`` (each ``error``, ``timing_distance``, ``unit``) and this swarm's,
+    by error."""
+    error = np.concatenate([[f["error"] for f in front], evaluation.error])
+    timing = np.concatenate([[f["timing_distance"] for f in front], evaluation.timing_distance])
+    units = [f["unit"] for f in front] + [u.tolist() for u in np.asarray(unit)]
+    return [
+        {"error": float(error[i]), "timing_distance": float(timing[i]), "unit": units[i]}
+        for i in pareto_front(error, timing)
+    ]
 
 
 def _result(name, status, done, optimizer, space) -> FitResult:
