@@ -14,10 +14,11 @@ def test_a_small_study_writes_its_report(tmp_path):
     page = write_studies(out, Plan((0.01, 0.03), (0.5,), 3.0, 4.0))
     data = json.loads((out / "study.json").read_text())
     assert [r["within_20_percent"] for r in data["ladder"]] == [True] * 4
-    sweep = {(r["period_ms"], r["activation"]): r for r in data["stability"]}
-    assert len(sweep) == 4 and sweep[(10.0, "exact")]["stable"]
-    assert sweep[(30.0, "euler")]["activation_outside_0_1"]  # above its 23.8 ms limit
-    assert not sweep[(30.0, "exact")]["activation_outside_0_1"]
+    sweep = {(r["period_ms"], r["activation"], r["law"]): r for r in data["stability"]}
+    assert len(sweep) == 6 and sweep[(10.0, "exact", "explicit")]["stable"]
+    assert sweep[(30.0, "euler", "explicit")]["activation_outside_0_1"]  # above its 23.8 ms limit
+    assert not sweep[(30.0, "exact", "explicit")]["activation_outside_0_1"]
+    assert sweep[(30.0, "exact", "implicit")]["stable"]  # where the thesis' law is not
     faults = {r["fault"]: r for r in data["faults"]}
     assert faults["none"]["cycles_missing_answers"] == 0 and faults["none"]["stable"]
     assert 3.0 < faults["module 4 dies at 3 s"]["first_silent_s"] < 3.1

@@ -63,6 +63,13 @@ SpeedTorqueOption = Annotated[
 ]
 AckOption = Annotated[bool, typer.Option("--ack", help="Acknowledge every torque command.")]
 ActivationOption = Annotated[str, typer.Option(help="Activation update: exact or euler.")]
+HeadLawOption = Annotated[
+    str,
+    typer.Option(
+        help="How the muscles' torque is held over a period: implicit (stable at any period, "
+        "docs/robot.md) or explicit (the thesis', unstable once c T / I exceeds 2)."
+    ),
+]
 TorqueLimitOption = Annotated[float, typer.Option(help="Torque clamp of every joint (N*m).")]
 GuardOption = Annotated[float, typer.Option(help="Joint-angle guard (rad).")]
 FilterOption = Annotated[
@@ -83,15 +90,27 @@ def _config(config, interface, channel, bitrate, dbc):
     return loaded.with_protocol(dbc=dbc) if dbc is not None else loaded
 
 
-def _drive(robot, mode, params, frequency, lag_deg, activation, recorded=None):
+def _drive(
+    robot,
+    mode,
+    params,
+    frequency,
+    lag_deg,
+    activation,
+    recorded=None,
+    law="implicit",
+    motor_armature=defaults.MOTOR_ARMATURE,
+):
     """The head's law: the muscles of ``params`` on the EMG they were fitted with (the
     reconstructed EMG at their `fitted_emg_wave_speed`, as a swim builds it), on the
     robot-test EMG where the set says none or ``lag_deg`` is given, or on a recorded EMG; or
-    the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``."""
+    the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``.
+    ``law`` and the joints' inertia (``motor_armature`` and the modules) as `Drive` takes
+    them."""
     from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
     from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
     from salamuscle.model.target import thesis_target
-    from salamuscle.robot.drive import Drive
+    from salamuscle.robot.drive import Drive, joint_inertia
     from salamuscle.robot.session import robot_test_stimulation
 
     muscles, _ = load_parameters(params, robot)
@@ -112,7 +131,16 @@ def _drive(robot, mode, params, frequency, lag_deg, activation, recorded=None):
                 f"{robot.name!r} has {robot.n_joints}."
             )
         wave = target.joint_wave(frequency)
-    return Drive(robot, mode, muscles, stimulation, wave=wave, activation=activation)
+    return Drive(
+        robot,
+        mode,
+        muscles,
+        stimulation,
+        wave=wave,
+        activation=activation,
+        law=law,
+        inertia=joint_inertia(robot, motor_armature),
+    )
 
 
 def _loop(period, duration, read, read_speed_torque, ack, torque_limit, guard, velocity_filter):
@@ -222,6 +250,7 @@ def robot_run(
     read_speed_torque: SpeedTorqueOption = False,
     ack: AckOption = False,
     activation: ActivationOption = "exact",
+    head_law: HeadLawOption = "implicit",
     torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
@@ -234,7 +263,7 @@ def robot_run(
 
     body = morphology.load_robot(robot, tail=not no_tail)
     bus = _config(config, interface, channel, bitrate, dbc)
-    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded)
+    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded, head_law)
     loop = _loop(
         period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
     )
@@ -269,6 +298,7 @@ def robot_emulate(
     read_speed_torque: SpeedTorqueOption = False,
     ack: AckOption = False,
     activation: ActivationOption = "exact",
+    head_law: HeadLawOption = "implicit",
     torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
@@ -307,7 +337,10 @@ def robot_emulate(
 
     body = morphology.load_robot(robot, tail=not no_tail)
     bus = _config(config, None, None, bitrate, dbc)
-    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded)
+    armature = defaults.MOTOR_ARMATURE if motor_armature is None else motor_armature
+    drive = _drive(
+        body, mode, params, frequency, lag_per_joint, activation, recorded, head_law, armature
+    )
     loop = _loop(
         period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
     )
@@ -353,9 +386,7 @@ def robot_emulate(
                 timing=Timing.ideal() if latency == "ideal" else Timing(),
                 faults=faults,
                 clock=clock,
-                motor_armature=defaults.MOTOR_ARMATURE
-                if motor_armature is None
-                else motor_armature,
+                motor_armature=armature,
                 should_stop=announce,
                 on_start=lambda emulator: holder.update(emulator=emulator),
                 notify=_notify,

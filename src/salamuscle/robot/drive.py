@@ -37,9 +37,24 @@ from salamuscle.model.muscle import (
 )
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.wave import JointWave
+from salamuscle.robot import defaults
 
 MODES = ("muscle", "pd", "passive")
 ACTIVATION_UPDATES = ("exact", "euler")
+# How the muscles' torque is held over a period (docs/robot.md, "The head's muscle law").
+LAWS = ("implicit", "explicit")
+EXPLICIT_LIMIT = 2.0  # c T / I above which an explicit damper held over T diverges
+
+
+def joint_inertia(robot: Robot, motor_armature: float = defaults.MOTOR_ARMATURE) -> np.ndarray:
+    """Each actuated joint's inertia (kg*m^2) as the head's law sees it: the module behind
+    the joint about the joint, m (L^2 + width^2)/12 + m (L/2)^2, plus the motor's armature.
+    The chain and the water add to it, so the law errs on the side of damping."""
+    armature = float(validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2"))
+    behind = robot.modules[1 : robot.n_joints + 1]
+    return np.array(
+        [m.mass * (m.length**2 + m.width**2) / 12 + m.mass * (m.length / 2) ** 2 for m in behind]
+    ) + armature
 
 
 @dataclass(frozen=True)
@@ -65,7 +80,12 @@ class Drive:
     the engine does), ``"passive"`` (the same muscles never stimulated: "touch the robot and
     feel the muscles") or ``"pd"`` (kp, kd = ``pd_gains`` N*m/rad, N*m*s/rad tracking
     ``wave``). ``activation`` ``"exact"`` (the closed-form update, stable at any period) or
-    ``"euler"`` (explicit, unstable above 2 T_act/(B + (1 - B) u), the thesis' fig 5.1)."""
+    ``"euler"`` (explicit, unstable above 2 T_act/(B + (1 - B) u), the thesis' fig 5.1).
+    ``law`` ``"implicit"`` holds the muscles' torque over the period as the engine's
+    linearly implicit step would for a joint of inertia ``inertia`` (n,) kg*m^2 (default
+    `joint_inertia` with the modules' armature), stable at any c T / I; ``"explicit"`` is
+    the thesis' torque at the measured state, unstable once c T / I exceeds 2. The PD law
+    is always explicit (its gains are the motors')."""
 
     def __init__(
         self,
@@ -78,7 +98,11 @@ class Drive:
         pd_gains: tuple[float, float] = (2.0, 0.05),
         activation: str = "exact",
         w: float | None = None,
+        law: str = "implicit",
+        inertia: np.ndarray | None = None,
     ) -> None:
+        if law not in LAWS:
+            raise InputError(f"the head's law must be one of {', '.join(LAWS)}, got {law!r}.")
         if mode not in MODES:
             raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
         if activation not in ACTIVATION_UPDATES:
@@ -119,6 +143,15 @@ class Drive:
         self.activation_update = activation
         self.w = rescaled_w() if w is None else float(validation.positive("w", w))
         self.activation = np.zeros((na, 2))
+        self.law = law
+        self.inertia = (
+            joint_inertia(robot)
+            if inertia is None
+            else validation.positive("joint inertia", np.broadcast_to(inertia, (na,)), " kg*m^2")
+        )
+        # The largest c T / I the muscles' damping reached so far, and at which joint: what
+        # an explicit law's stability hangs on (the emulated run reports it).
+        self.largest_damping_ratio = (0.0, 0)
 
     def warm_up(self) -> None:
         """Run the cycle's computation once and forget it: its compiled code is loaded
@@ -162,7 +195,7 @@ class Drive:
             return DriveOutput(torque, zeros, zeros, zeros, zeros, zeros, zeros)
         u = self.stimulation_at(time) if self.mode == "muscle" else zeros
         p = self.params
-        torque, lengths, velocity, force, energy = _muscles(
+        torque, lengths, velocity, force, energy, damping, stiffness = _muscles(
             self.activation,
             u,
             dt,
@@ -178,7 +211,30 @@ class Drive:
             self.w,
             V_MAX_PER_L_OPT,
         )
+        ratio = damping * dt / self.inertia
+        worst = int(np.argmax(ratio))
+        if ratio[worst] > self.largest_damping_ratio[0]:
+            self.largest_damping_ratio = (float(ratio[worst]), worst)
+        if self.law == "implicit":
+            torque = implicit_torque(torque, damping, stiffness, theta_dot, dt, self.inertia)
         return DriveOutput(torque, u, self.activation.copy(), lengths, velocity, force, energy)
+
+
+def implicit_torque(
+    torque: np.ndarray,
+    damping: np.ndarray,
+    stiffness: np.ndarray,
+    theta_dot: np.ndarray,
+    period: float,
+    inertia: np.ndarray,
+) -> np.ndarray:
+    """The torque (N*m) to hold over ``period`` (s): the linearly implicit Euler step of a
+    joint of ``inertia`` (kg*m^2) whose law gives ``torque`` at the measured state, with
+    ``damping`` c (N*m*s/rad) and ``stiffness`` k (N*m/rad, only a positive one) taken at
+    the period's end: tau* = (tau - k T theta') / (1 + (c T + k T^2) / I), which for
+    tau = -c theta' is the backward Euler damper, stable at any c T / I."""
+    k = np.maximum(stiffness, 0.0)
+    return (torque - k * period * theta_dot) / (1.0 + (damping * period + k * period**2) / inertia)
 
 
 @njit(cache=True)
@@ -197,12 +253,17 @@ def _muscles(
     velocity = np.empty((n, 2))
     force = np.empty((n, 2))
     energy = np.empty((n, 2))
+    damping = np.empty(n)
+    stiffness = np.empty(n)
     for j in range(n):
         tan_half = math.tan(0.5 * theta[j])
         l_left, l_right = muscle_lengths_kernel(tan_half, d[j], r[j])
         v_left = length_rate_kernel(tan_half, r[j]) * theta_dot[j]
         lengths[j, 0], lengths[j, 1] = l_left, l_right
         velocity[j, 0], velocity[j, 1] = v_left, -v_left
+        rate = length_rate_kernel(tan_half, r[j])
+        damping[j] = c_tissue[j]
+        stiffness[j] = k_tissue[j]
         for s in range(2):
             a = activation[j, s]
             if euler:
@@ -212,8 +273,12 @@ def _muscles(
             activation[j, s] = a
             a = min(max(a, 0.0), 1.0)
             l, v = lengths[j, s], velocity[j, s]
-            f_ce, f_pe, _, _ = muscle_state_kernel(a, l, v, f_max[j], l_opt[j], w, v_rel)
+            f_ce, f_pe, dfdl, dfdv = muscle_state_kernel(a, l, v, f_max[j], l_opt[j], w, v_rel)
             force[j, s] = f_ce + f_pe
+            # dl/dtheta = -rate on the left, +rate on the right, dv/dtheta' likewise; the
+            # torque is r/2 (F_left - F_right), so both sides add r/2 rate dF/dl.
+            stiffness[j] += 0.5 * r[j] * rate * dfdl
+            damping[j] -= 0.5 * r[j] * rate * dfdv
             energy[j, s] = metabolic_rate_kernel(
                 UMBERGER_2010,
                 u[j, s],
@@ -231,4 +296,4 @@ def _muscles(
             )[3]
         torque[j] = joint_torque_kernel(force[j, 0], force[j, 1], r[j])
         torque[j] -= k_tissue[j] * theta[j] + c_tissue[j] * theta_dot[j]
-    return torque, lengths, velocity, force, energy
+    return torque, lengths, velocity, force, energy, damping, stiffness

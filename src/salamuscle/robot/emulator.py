@@ -186,6 +186,10 @@ class EmulatedRobot:
         self._thread: threading.Thread | None = None
         self._wall = False  # on the wall clock (a real-time thread), not a simulated one
         self._sent = 0
+        # The first instant the body's state stopped being finite (None: it has not). From
+        # then on the plant is frozen at its last finite state, which the modules report.
+        self.unstable_at: float | None = None
+        self._finite = self.plant.state
         if self.faults.flood_frames_per_s > 0:
             self._schedule(0.0, "flood", None)
         for ident, at in self.faults.dead_modules.items():
@@ -297,7 +301,7 @@ class EmulatedRobot:
                 reply = self.codec.torque_ack(ident)
         else:
             self._advance_plant(t)
-            state = self.plant.state
+            state = self._finite
             if frame.kind == "position_request":
                 angle = self._measured_angle(j)
                 reply = self.codec.position_reply(ident, angle, frame.sequence)
@@ -314,7 +318,7 @@ class EmulatedRobot:
             self._start(t, module, module.queue.pop(0))
 
     def _measured_angle(self, j: int) -> float:
-        state = self.plant.state
+        state = self._finite
         theta = float(state.joint_angles[0, j])
         twist = float(state.applied[0, j]) / self.timing.compliance_nm_per_rad
         noise = (
@@ -337,13 +341,17 @@ class EmulatedRobot:
         plant = self.plant
         start = plant.state.time
         steps = math.floor((t - start) / plant.dt + 1e-9)
-        if steps <= 0:
+        if steps <= 0 or self.unstable_at is not None:
             return
         switch_at = np.full(self.robot.n_joints, np.inf)
         then = self.commanded.copy()
         for j, (when, value) in self.pending.items():
             switch_at[j], then[j] = when, value
         state = plant.step(self.commanded, steps, switch_at=switch_at, then=then)
+        if not (np.isfinite(state.joint_angles).all() and np.isfinite(state.head_pose).all()):
+            self.unstable_at = start + steps * plant.dt
+            return
+        self._finite = state
         taken = [
             j for j, (when, _) in self.pending.items() if when - start <= (steps - 0.5) * plant.dt
         ]

@@ -66,19 +66,19 @@ def ladder_figure(rows: list[dict], path: Path) -> Path:
 
 
 def stability_figure(rows: list[dict], path: Path) -> Path:
-    """Joint amplitude and peak torque against the control period, per frequency and
-    activation update; unstable runs marked."""
+    """Joint amplitude and peak torque against the control period, per frequency,
+    activation update and head law; unstable runs marked."""
     fig, (amp, peak) = subplots(1, 2, figsize=(11, 4))
-    keys = sorted({(r["frequency_hz"], r["activation"]) for r in rows})
-    for f, act in keys:
+    keys = sorted({(r["frequency_hz"], r["activation"], r["law"]) for r in rows})
+    for f, act, law in keys:
         sel = sorted(
-            (r for r in rows if (r["frequency_hz"], r["activation"]) == (f, act)),
+            (r for r in rows if (r["frequency_hz"], r["activation"], r["law"]) == (f, act, law)),
             key=lambda r: r["period_ms"],
         )
         periods = [r["period_ms"] for r in sel]
-        style = "-o" if act == "exact" else "--s"
+        style = {"exact": "-o", "euler": "--s"}[act] if law == "explicit" else ":^"
         (line,) = amp.plot(
-            periods, [r["amplitude_rad"] for r in sel], style, label=f"{f:g} Hz, {act}"
+            periods, [r["amplitude_rad"] for r in sel], style, label=f"{f:g} Hz, {act}, {law}"
         )
         peak.plot(periods, [r["peak_torque_nm"] for r in sel], style, color=line.get_color())
         bad = [r for r in sel if not r["stable"]]

@@ -24,7 +24,7 @@ from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings, RunSummary, check_setup
 from salamuscle.robot.cyclelog import SIDES, CycleLog
-from salamuscle.robot.drive import Drive
+from salamuscle.robot.drive import EXPLICIT_LIMIT, Drive
 from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
 from salamuscle.robot.link import RealTimeLink, SimulatedLink
 from salamuscle.simulate import SimulationInputs, Trajectory
@@ -157,14 +157,37 @@ def emulate(
         log = CycleLog(robot.n_joints, loop.period_s)
         try:
             controller = Controller(link, Codec(config), drive, loop, log, notify)
-            summary = controller.run(should_stop)
+            summary = controller.run(lambda: should_stop() or emulator.unstable_at is not None)
         finally:
             emulator.finish(link.now() + 0.02 if simulated else None)
     finally:
         head.shutdown()
         side.shutdown()
+    if emulator.unstable_at is not None:
+        raise InputError(instability(emulator.unstable_at, drive, loop.period_s))
     frame = log.frame()
     return EmulatedRun(summary, frame, emulated_trajectory(emulator, frame, drive, water), emulator)
+
+
+def instability(when: float, drive: Drive, period: float) -> str:
+    """Why an emulated body went unstable, in one sentence: when, and the largest c T / I
+    the head's muscles reached (c their damping, T the period, I the joint's inertia as
+    the law sees it)."""
+    ratio, joint = drive.largest_damping_ratio
+    reason = (
+        "an explicit damper held over a period diverges once c T / I exceeds "
+        f"{EXPLICIT_LIMIT:g}; try --head-law implicit"
+        if drive.law == "explicit"
+        else "the implicit law holds a joint of that inertia, but the loop's delays and the "
+        "chain outran it"
+    )
+    return (
+        f"the emulated body went unstable by t = {when:.3f} s (its state stopped being finite): "
+        f"the head's {drive.law} muscle law reached c T / I = {ratio:.3g} at joint {joint + 1} "
+        f"(T = {period * 1e3:g} ms, I = {drive.inertia[joint]:.3g} kg*m^2); {reason}, or a "
+        "shorter --period, a larger --motor-armature or a lower --torque-limit "
+        "(docs/robot.md, 'The head's muscle law')."
+    )
 
 
 def emulated_trajectory(

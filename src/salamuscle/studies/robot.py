@@ -52,7 +52,10 @@ class Plan:
         return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0)
 
 
-def _robot_test_drive(robot, frequency: float, activation: str = "exact") -> Drive:
+def _robot_test_drive(
+    robot, frequency: float, activation: str = "exact", law: str = "explicit"
+) -> Drive:
+    # The thesis' law (explicit) unless told: the studies replicate its chapter 5.
     stimulation = robot_test_stimulation(robot, frequency)
     return Drive(
         robot,
@@ -60,7 +63,13 @@ def _robot_test_drive(robot, frequency: float, activation: str = "exact") -> Dri
         MuscleParameters.uniform(robot.n_joints),
         stimulation,
         activation=activation,
+        law=law,
     )
+
+
+# The stability sweep's head laws: the thesis' (explicit, with its Euler activation or the
+# exact one), and the implicit law `salamuscle robot` runs by default.
+UPDATES = (("exact", "explicit"), ("euler", "explicit"), ("exact", "implicit"))
 
 
 def loop_time_ladder(robot=None, seconds: float = 0.4) -> list[dict]:
@@ -128,17 +137,22 @@ def _gait(run: EmulatedRun, frequency: float, transient: float) -> dict:
 
 
 def stability_sweep(plan: Plan, robot=None, progress=lambda text: None) -> list[dict]:
-    """The thesis' robot-test muscles at each frequency and period of ``plan``, with the
-    exact and the explicit Euler activation update."""
+    """The thesis' robot-test muscles at each frequency and period of ``plan``, with each
+    activation update and head law of `UPDATES`."""
     robot = morphology.preset("salamander") if robot is None else robot
     rows = []
     for f in plan.frequencies:
         for period in plan.periods:
-            for activation in ("exact", "euler"):
-                progress(f"stability: {f:g} Hz, {period * 1e3:g} ms, {activation}")
+            for activation, law in UPDATES:
+                progress(f"stability: {f:g} Hz, {period * 1e3:g} ms, {activation}, {law}")
                 loop = LoopSettings(period_s=period, duration_s=plan.sweep_s)
-                run = emulate(robot, _robot_test_drive(robot, f, activation), loop)
-                row = {"frequency_hz": f, "period_ms": period * 1e3, "activation": activation}
+                run = emulate(robot, _robot_test_drive(robot, f, activation, law), loop)
+                row = {
+                    "frequency_hz": f,
+                    "period_ms": period * 1e3,
+                    "activation": activation,
+                    "law": law,
+                }
                 rows.append(row | _gait(run, f, plan.sweep_s / 2))
     return rows
 
@@ -265,6 +279,7 @@ def write_studies(
                             "Hz",
                             "period (ms)",
                             "activation",
+                            "law",
                             "actual period (ms)",
                             "amplitude (rad)",
                             "U (BL/s)",
@@ -278,6 +293,7 @@ def write_studies(
                                 r["frequency_hz"],
                                 r["period_ms"],
                                 r["activation"],
+                                r["law"],
                                 r["mean_period_ms"],
                                 r["amplitude_rad"],
                                 r["speed_bl_per_s"],

@@ -1,0 +1,116 @@
+"""The head's muscle law held over a control period (salamuscle.robot.drive): the implicit
+law against the closed-form recurrence of a damped inertia, its damping and stiffness
+against finite differences of the muscles' torque, its stability against the period on
+the emulated robot, and the sentence an emulated body that went unstable gets."""
+
+import numpy as np
+import pytest
+
+from salamuscle import analysis
+from salamuscle.base.errors import InputError
+from salamuscle.io.parameter_file import load_parameters
+from salamuscle.model.emg import ReconstructedEMG
+from salamuscle.model.morphology import salamander
+from salamuscle.model.target import thesis_target
+from salamuscle.robot.controller import LoopSettings
+from salamuscle.robot.drive import Drive, implicit_torque, joint_inertia
+from salamuscle.robot.safety import SafetySettings
+from salamuscle.robot.session import emulate
+
+ROBOT = salamander()
+
+
+def test_the_implicit_law_is_the_backward_euler_damper():
+    """A damper tau = -c w on an inertia I, its torque held over T: the explicit law gives
+    w_next = (1 - cT/I) w, which grows for cT/I > 2; the implicit one w_next = w/(1 + cT/I),
+    which decays at any cT/I."""
+    inertia, period = 2e-3, 8e-3
+    for ratio in (0.5, 1.9, 2.5, 4.0, 50.0):
+        c = ratio * inertia / period
+        w_explicit = w_implicit = 1.0
+        for _ in range(20):
+            w_explicit += period / inertia * (-c * w_explicit)
+            tau = implicit_torque(
+                np.array([-c * w_implicit]), np.array([c]), np.zeros(1), np.array([w_implicit]),
+                period, np.array([inertia]),
+            )  # fmt: skip
+            w_implicit += period / inertia * tau[0]
+        assert abs(w_implicit) == pytest.approx((1 + ratio) ** -20, rel=1e-12)
+        assert (abs(w_explicit) > 1) == (ratio > 2)
+    # A spring: the step's torque leaves the angle where the implicit Euler step would.
+    k, theta, w = 3.0, 0.1, 0.0
+    tau = implicit_torque(np.array([-k * theta]), np.zeros(1), np.array([k]), np.array([w]),
+                          period, np.array([inertia]))[0]  # fmt: skip
+    w_next = w + period / inertia * tau
+    assert tau == pytest.approx(-k * (theta + period * w_next), rel=1e-12)
+
+
+def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
+    """The drive's c = -dtau/dtheta' and k = -dtau/dtheta of its explicit torque, against
+    central differences, on the fitted muscles half active. Like the engine's, k leaves out
+    what the angle does to the muscles' velocity (v = r/2 sec^2(theta/2) theta'), so it is
+    checked where the joints are still."""
+    fitted, _ = load_parameters("fitted", ROBOT)
+    drive = Drive(ROBOT, "passive", fitted, law="explicit")
+    n = ROBOT.n_joints
+    theta = np.linspace(-0.2, 0.25, n)
+    rate = np.linspace(0.6, -0.4, n)
+
+    def torque(th, w):
+        drive.activation = np.full((n, 2), 0.5)
+        return drive.step(0.0, 1e-9, th, w).torque
+
+    from salamuscle.robot.drive import _muscles
+
+    def slopes(w):
+        p = fitted
+        drive.activation = np.full((n, 2), 0.5)
+        *_, damping, stiffness = _muscles(
+            drive.activation, np.zeros((n, 2)), 1e-9, False, theta, w, ROBOT.segment_lengths,
+            p.f_max[0], p.l_opt[0], p.r[0], p.tissue_stiffness[0], p.tissue_damping[0], drive.w,
+            2.0,
+        )  # fmt: skip
+        return damping, stiffness
+
+    h = 1e-6
+    still = np.zeros(n)
+    damping, _ = slopes(rate)
+    _, stiffness = slopes(still)
+    for j in range(n):
+        e = np.zeros(n)
+        e[j] = h
+        c = -(torque(theta, rate + e)[j] - torque(theta, rate - e)[j]) / (2 * h)
+        k = -(torque(theta + e, still)[j] - torque(theta - e, still)[j]) / (2 * h)
+        assert damping[j] == pytest.approx(c, rel=1e-5)
+        assert stiffness[j] == pytest.approx(k, rel=1e-5, abs=1e-6)
+
+
+def _emulated_error(law: str, period: float, torque_limit: float = 1.5) -> float:
+    fitted, _ = load_parameters("fitted", ROBOT)
+    drive = Drive(ROBOT, "muscle", fitted, ReconstructedEMG.for_robot(ROBOT, 1.0), law=law,
+                  inertia=joint_inertia(ROBOT))  # fmt: skip
+    loop = LoopSettings(period_s=period, duration_s=10.0,
+                        safety=SafetySettings(torque_limit=torque_limit))  # fmt: skip
+    run = emulate(ROBOT, drive, loop)
+    return float(analysis.trajectory_error(run.trajectory, thesis_target(), 5.0, 1.0)[0])
+
+
+def test_the_implicit_law_holds_the_emulated_body_where_the_explicit_one_does_not():
+    """The fitted set on the emulated robot (default latencies, the modules' armature) at a
+    20 ms period: the explicit law's body oscillates out of its gait (error 3.5 measured),
+    the implicit one swims (0.48); at the default 8 ms the implicit law's error is 0.30
+    against the explicit's 0.55."""
+    assert _emulated_error("explicit", 0.02) > 1.5
+    assert _emulated_error("implicit", 0.02) < 0.6
+    assert _emulated_error("implicit", 0.008) < 0.8 * _emulated_error("explicit", 0.008)
+
+
+def test_an_emulated_body_that_goes_unstable_says_when_and_why():
+    fitted, _ = load_parameters("fitted", ROBOT)
+    drive = Drive(ROBOT, "muscle", fitted, ReconstructedEMG.for_robot(ROBOT, 1.0), law="explicit")
+    loop = LoopSettings(duration_s=6.0, safety=SafetySettings(torque_limit=20.0))
+    with pytest.raises(InputError, match=r"went unstable by t = \d\.\d{3} s") as caught:
+        emulate(ROBOT, drive, loop)
+    message = str(caught.value)
+    assert "c T / I = " in message and "at joint " in message and "T = 8 ms" in message
+    assert "--head-law implicit" in message
