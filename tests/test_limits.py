@@ -138,3 +138,24 @@ def test_a_set_that_blew_up_has_no_limits_to_report():
     objective = Objective(ROBOT, thesis_space("full", ROBOT), thesis_target(), 6.0, 1.0)
     summary = objective.score(traj).summary(1)
     assert summary["error"] is None and summary["shortest_muscle_length_m"][0] == [None, None]
+
+
+def test_muscles_faster_than_v_max_are_warned_of():
+    """The shipped fit shortens some muscles faster than v_max = 2 l_opt/s, where they give
+    no active force (issue 24): the swim counts the share of the window's instants, per
+    muscle, and warns of those at 1 % or more."""
+    from salamuscle.io.parameter_file import load_parameters
+    from salamuscle.swim import prepare_swim, simulate_swim
+
+    robot = morphology.preset("salamander")
+    fitted, _ = load_parameters("fitted", robot)
+    setup = prepare_swim(robot, fitted, animation=False)
+    traj, result, _ = simulate_swim(setup)
+    window = analysis.analysis_window(traj.time, 1.0, 5.0)
+    v_max = 2.0 * fitted.l_opt[0][:, None]
+    share = (traj.muscle_velocity[0, window] >= v_max).mean(axis=0)
+    assert np.array_equal(result.over_v_max_share, share)
+    assert share.max() > 0.01  # the case the issue found
+    [note] = [n for n in result.limit_warnings() if "faster than their v_max" in n]
+    assert note.startswith(f"{int((share >= 0.01).sum())} muscle(s)")
+    assert result.metrics()["over_v_max_share"] == share.tolist()

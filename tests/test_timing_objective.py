@@ -102,3 +102,18 @@ def test_a_fit_with_a_timing_term_keeps_its_front(tmp_path):
     assert refused.returncode == 2 and "cannot read the timing reference" in refused.stderr
     assert not (tmp_path / "other.sqlite").exists()
     json.dumps(record.best_evaluation)  # the store's JSON holds it
+
+
+def test_the_report_of_a_timing_run_draws_its_front(tmp_path):
+    store_path = tmp_path / "runs.sqlite"
+    fit = cli("fit", "--population", "16", "--iterations", "2", "--duration", "3",
+              "--transient", "1", "--timing-weight", "0.5", "--store", store_path,
+              "--name", "t")  # fmt: skip
+    assert fit.returncode == 0, fit.stderr
+    done = cli("report", "t", "--store", store_path, "--out", tmp_path / "r", "--no-animation")
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "r" / "t" / "figures" / "front.png").exists()
+    page = (tmp_path / "r" / "t" / "report.html").read_text()
+    with RunStore(store_path) as store:
+        error = store.run("t").best_evaluation["error"]
+    assert f"Error of the best set: {error:.4g} in the search" in page

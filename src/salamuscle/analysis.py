@@ -22,12 +22,16 @@ from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.model.emg import LEFT
 from salamuscle.model.morphology import Robot
+from salamuscle.model.muscle import V_MAX_PER_L_OPT
 from salamuscle.model.target import Target
 
 # The thesis' protocol (4.3): a swim of 10 s whose error is measured from 5 s on. Swims and
 # fits score alike by default.
 DEFAULT_DURATION = 10.0  # s
 DEFAULT_TRANSIENT = 5.0  # s
+# A muscle faster than its v_max for this share of the window is warned of: 1 %, above the
+# instants a kink crossing or a start-up gives.
+OVER_V_MAX_SHARE = 0.01
 
 
 def analysis_window(time: np.ndarray, frequency: float, transient: float) -> np.ndarray:
@@ -536,11 +540,17 @@ def lateral_point_indices(robot: Robot) -> np.ndarray:
     return np.concatenate([np.arange(robot.n_joints + 1), [n_points - 1]])
 
 
-def limit_warnings(stop_time_s: np.ndarray, shortest_muscle_length_m: np.ndarray) -> list[str]:
+def limit_warnings(
+    stop_time_s: np.ndarray,
+    shortest_muscle_length_m: np.ndarray,
+    over_v_max_share: np.ndarray | None = None,
+) -> list[str]:
     """One sentence per kind of limit a swim met: joints beyond their mechanical stop
-    (``stop_time_s`` per joint, the actuated joints first, then the tail's) and muscles
+    (``stop_time_s`` per joint, the actuated joints first, then the tail's), muscles
     whose length reached zero or less (``shortest_muscle_length_m``, (n_actuated, 2); NaN
-    without muscles); empty when it met none."""
+    without muscles), and muscles that shortened faster than their v_max for at least
+    `OVER_V_MAX_SHARE` of the window (``over_v_max_share``, (n_actuated, 2), where known);
+    empty when it met none."""
     stop_time_s = np.asarray(stop_time_s, dtype=float)
     shortest = np.asarray(shortest_muscle_length_m, dtype=float)
     na = shortest.shape[0]
@@ -564,6 +574,17 @@ def limit_warnings(stop_time_s: np.ndarray, shortest_muscle_length_m: np.ndarray
             f"{len(collapsed)} muscle(s) reached a length of zero or less and went slack "
             f"({names}): r tan(theta/2) exceeded the rest length d."
         )
+    if over_v_max_share is not None:
+        share = np.nan_to_num(np.asarray(over_v_max_share, dtype=float))
+        fast = np.argwhere(share >= OVER_V_MAX_SHARE)
+        if fast.size:
+            names = ", ".join(
+                f"{('left', 'right')[s]} {j + 1} {100 * share[j, s]:.0f} %" for j, s in fast
+            )
+            notes.append(
+                f"{len(fast)} muscle(s) shortened faster than their v_max for part of the "
+                f"window ({names}): there they give no active force."
+            )
     return notes
 
 
@@ -585,7 +606,9 @@ class SwimAnalysis:
     the muscle-tendon unit's length and bending, the EMG and curvature waves). Over the
     whole run, not only the window: ``stop_time_s`` per joint (tail joints included) beyond
     its mechanical stop, and ``shortest_muscle_length_m`` (n, 2), not positive where a
-    muscle's geometry collapsed (NaN without muscles).
+    muscle's geometry collapsed (NaN without muscles); ``over_v_max_share`` (n, 2) the
+    share of the window's instants at which a muscle (its fibre) shortened faster than its
+    v_max = 2 l_opt/s and so gave no active force (NaN without recorded muscles).
     """
 
     window_start_s: float
@@ -611,11 +634,14 @@ class SwimAnalysis:
     direction: np.ndarray
     stop_time_s: np.ndarray
     shortest_muscle_length_m: np.ndarray
+    over_v_max_share: np.ndarray
     timing: Timing | None = field(default=None, repr=False)
 
     def limit_warnings(self) -> list[str]:
         """`limit_warnings` of this swim."""
-        return limit_warnings(self.stop_time_s, self.shortest_muscle_length_m)
+        return limit_warnings(
+            self.stop_time_s, self.shortest_muscle_length_m, self.over_v_max_share
+        )
 
     def metrics(self) -> dict:
         """The JSON-ready summary (`metrics.json`): numbers and lists, NaN as null."""
@@ -624,7 +650,7 @@ class SwimAnalysis:
             "phase_lag_cycles lateral_displacement_bl distance_bl speed_bl_per_s "
             "wave_speed_bl_per_s efficiency froude_efficiency error l_over_l_opt_min "
             "l_over_l_opt_max energy_j mean_power_w tendon_energy_j stop_time_s "
-            "shortest_muscle_length_m"
+            "shortest_muscle_length_m over_v_max_share"
         ).split()
         data = {"window_s": [self.window_start_s, self.window_end_s], "n_cycles": self.n_cycles}
         data |= {name: json_ready(getattr(self, name)) for name in names}
@@ -734,15 +760,18 @@ def _analyse_set(trajectory, p: int, frequency: float, error: float, transient: 
     froude = froude_efficiency(time, frame[:, -1], frame[:, -2], speed)
     lateral = lateral_displacement(frame[:, lateral_point_indices(robot)]) / bl
 
-    lo = hi = shortest = np.full((na, 2), np.nan)
+    lo = hi = shortest = over_v_max = np.full((na, 2), np.nan)
     energy = power = tendon = np.full(na, np.nan)
     timing = None
     if trajectory.inputs.mode == "muscle":
         shortest = trajectory.shortest_muscle_length[p]
     if trajectory.muscle_length.shape[1] == trajectory.time.size:
         fibre = trajectory.muscle_length[p, window]
-        norm = fibre / trajectory.params.fibre_optimum[p][:, None]
+        optimum = trajectory.params.fibre_optimum[p][:, None]
+        norm = fibre / optimum
         lo, hi = norm.min(axis=0), norm.max(axis=0)
+        v_max = V_MAX_PER_L_OPT * optimum
+        over_v_max = (trajectory.muscle_velocity[p, window] >= v_max).mean(axis=0)
         rate = trajectory.energy_rate[p, window].sum(axis=2)
         energy = np.trapezoid(rate, time, axis=0)
         power = energy / duration
@@ -782,5 +811,6 @@ def _analyse_set(trajectory, p: int, frequency: float, error: float, transient: 
         direction=direction,
         stop_time_s=trajectory.stop_time[p].copy(),
         shortest_muscle_length_m=shortest,
+        over_v_max_share=over_v_max,
         timing=timing,
     )

@@ -62,8 +62,11 @@ def fit_section(
         "The search simulated at the run's step and integrator; the rest of this page "
         "re-simulates the best parameters at the default step."
     ]
+    evaluation = record.best_evaluation or {}
     if resimulated_error is not None and config["fitness"] == "inverse-error":
-        searched = 1.0 / record.best_fitness
+        # With a timing term the fitness is 1/(error + weight x distance): the store keeps
+        # the error itself.
+        searched = evaluation.get("error") or 1.0 / record.best_fitness
         notes.append(
             f"Error of the best set: {searched:.4g} in the search, {resimulated_error:.4g} "
             "at the default step."
@@ -80,21 +83,41 @@ def fit_section(
         [[k, json.dumps(v) if isinstance(v, dict) else v] for k, v in sorted(config.items())]
         + [["salamuscle version", record.version], ["best fitness", record.best_fitness]],
     )
-    return Section(
-        "Optimisation",
-        notes=notes,
-        tables=[settings],
-        figures=[
+    figures = [
+        Figure(
+            fitness_history_figure(history, figure_dir / "fitness_history.png"),
+            "Best and mean fitness per iteration.",
+        ),
+        Figure(
+            convergence_figure(history, names, figure_dir / "parameter_convergence.png"),
+            "Where the best particle sits in each parameter's range.",
+        ),
+    ]
+    if evaluation.get("front"):
+        figures.append(
             Figure(
-                fitness_history_figure(history, figure_dir / "fitness_history.png"),
-                "Best and mean fitness per iteration.",
-            ),
-            Figure(
-                convergence_figure(history, names, figure_dir / "parameter_convergence.png"),
-                "Where the best particle sits in each parameter's range.",
-            ),
-        ],
-    )
+                front_figure(evaluation, figure_dir / "front.png"),
+                "The sets no other evaluated set beats in both kinematic error and timing "
+                "distance (docs/fitting.md, 'Fitting the timing too').",
+            )
+        )
+    return Section("Optimisation", notes=notes, tables=[settings], figures=figures)
+
+
+def front_figure(evaluation: dict, path: Path) -> Path:
+    """The run's front: kinematic error against timing distance, the best set marked."""
+    front = evaluation["front"]
+    fig, ax = subplots(figsize=(6.5, 4.5), layout="constrained")
+    ax.plot([p["error"] for p in front], [p["timing_distance"] for p in front], "-o", ms=4,
+            label="front")  # fmt: skip
+    if evaluation.get("error") is not None and evaluation.get("timing_distance") is not None:
+        ax.plot(evaluation["error"], evaluation["timing_distance"], "*", ms=14, color="tab:red",
+                label="the run's best (its weight)")  # fmt: skip
+    ax.set(xlabel="kinematic error", ylabel="timing distance (cycles)",
+           title="Error against timing")  # fmt: skip
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="small")
+    return save_figure(fig, path)
 
 
 def write_index(rows: list[dict], path: Path) -> Path:
