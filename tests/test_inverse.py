@@ -8,7 +8,6 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from salamuscle.base.errors import InputError
 from salamuscle.fitting.timing_objective import read_reference
 from salamuscle.io.parameter_file import load_parameters
 from salamuscle.model.morphology import Module, Robot, salamander
@@ -115,12 +114,42 @@ def test_the_engine_driven_by_the_answer_swims_the_target():
     assert answer.summary()["forward"]["error"] == answer.forward.error
 
 
-def test_fibre_types_are_refused_in_one_sentence():
+def test_the_march_recovers_a_known_stimulation_of_two_fibre_types():
+    """A smooth stimulation u*(t) held over 2 ms steps drives the slow and fast fibres
+    (recruitment, and each type's activation dynamics, from salamuscle.model); the force
+    it makes is the target. Marching recovers u* to 1e-9."""
+    from salamuscle.model.fibres import T_ACTIVATION_FAST, recruitment
+    from salamuscle.model.muscle import activation_step
+    from salamuscle.studies.inverse import march_stimulation
+
+    k, h = 500, 2e-3
+    t = np.arange(k) * h
+    u_true = 0.5 + 0.35 * np.sin(2 * math.pi * t) * np.cos(4 * math.pi * t)
+    slow, fast = np.full(k, 30.0), np.full(k, 12.0)
+    a_s = a_f = 0.0
+    force = np.zeros(k)
+    for _ in range(3):  # to the periodic state
+        for i in range(k):
+            u_s, u_f = recruitment(u_true[i])
+            a_s = float(activation_step(a_s, u_s, h))
+            a_f = float(activation_step(a_f, u_f, h, t_act=T_ACTIVATION_FAST))
+            force[(i + 1) % k] = a_s * slow[(i + 1) % k] + a_f * fast[(i + 1) % k]
+    u, code = march_stimulation(force[:, None], slow[:, None], fast[:, None], h, 3, 50)
+    assert np.all(code == 0)
+    assert np.max(np.abs(u[:, 0] - u_true)) < 1e-9
+
+
+def test_the_engine_with_fibre_types_driven_by_the_answer_swims_the_target():
+    """The forward check with slow and fast fibres (fast share 0.3 on every joint of the
+    shipped set): the engine driven by the marched stimulation swims the target with an
+    error below 0.05 (0.035 measured; the fast fibres relax faster than the rigid
+    muscle's one population, whose answer scores 0.051)."""
     robot = salamander()
     fitted, _ = load_parameters("fitted", robot)
     params = replace(fitted, fast_fraction=np.full((1, robot.n_joints), 0.3))
-    with pytest.raises(InputError, match="fibre types"):
-        invert(robot, params, thesis_target(), forward=False)
+    answer = invert(robot, params, thesis_target(), label="fibres")
+    assert answer.forward.ok and answer.forward.error < 0.05
+    assert answer.stimulation.min() >= 0 and answer.stimulation.max() <= 1
 
 
 def test_a_short_tendon_tends_to_the_rigid_muscle():

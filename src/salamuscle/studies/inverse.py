@@ -31,8 +31,11 @@ swim the target kinematics, by static optimisation, as OpenSim offers for gait.
    the target says whether the inverse holds.
 
 With series tendons the agonist's tendon force fixes its stretch, so the fibre's length and
-velocity follow (`static_optimisation`). Two fibre types are not inverted yet (refused):
-one stimulation drives two activations with their own dynamics.
+velocity follow (`static_optimisation`). With two fibre types (`salamuscle.model.fibres`)
+one stimulation drives two activations, each with its own dynamics, so step 4 cannot
+invert an activation: `fibre_stimulation` marches through the cycle and picks, step after
+step, the stimulation (held over the step) whose two activations give the needed force at
+the step's end (dead-beat, a monotone root), until the cycle repeats.
 
 Units: s, rad, N*m, N, m; phases in cycles after the muscle's longest length (negative:
 while it lengthens); side 0 is the left muscle, which bends the joint to positive angles.
@@ -46,6 +49,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+from numba import njit
 
 from salamuscle import analysis
 from salamuscle.base import validation
@@ -54,12 +58,14 @@ from salamuscle.base.version import __version__
 from salamuscle.fitting.timing_objective import write_reference
 from salamuscle.io.output_folder import check_replaceable, write_staged
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
+from salamuscle.model.fibres import FAST_SPEED_RATIO, T_ACTIVATION_FAST, recruitment_kernel
 from salamuscle.model.joint import check_moment_arm, moment_arm, rescaled_w
 from salamuscle.model.morphology import Robot
 from salamuscle.model.muscle import (
     B_ACTIVATION,
     T_ACTIVATION,
     V_MAX_PER_L_OPT,
+    activation_step_exact_kernel,
     force_length,
     force_velocity,
     passive_force,
@@ -199,7 +205,8 @@ class Activations:
     activations, the activations ``needed`` (unbounded; inf where the agonist has no force
     to give) and ``clipped`` to [0, 1], the ``shortfall`` torque (K, n) N*m the clipped
     ones leave unmade, and the fibres' ``fibre_length`` (m) and shortening
-    ``fibre_velocity`` (m/s)."""
+    ``fibre_velocity`` (m/s), and per fibre type the ``capacity`` at full activation (N;
+    (2, K, n, 2): slow, fast) and the agonist's ``active_force`` (N)."""
 
     passive_torque: np.ndarray
     active_torque: np.ndarray
@@ -208,6 +215,8 @@ class Activations:
     shortfall: np.ndarray
     fibre_length: np.ndarray
     fibre_velocity: np.ndarray
+    capacity: np.ndarray
+    active_force: np.ndarray
 
 
 def static_optimisation(
@@ -255,23 +264,44 @@ def static_optimisation(
     fd_velocity = -(np.roll(fibre, -1, axis=0) - np.roll(fibre, 1, axis=0)) / (2.0 * h)
     velocity = np.where(slack > 0.0, fd_velocity, muscles.velocity)
     safe = np.where(present, np.maximum(fibre, 1e-12), fibre_opt)
-    capacity = np.where(
-        present,
-        f_max
-        * force_length(safe, fibre_opt, w)
-        * force_velocity(velocity, V_MAX_PER_L_OPT * fibre_opt),
-        0.0,
+    fast = np.zeros(n) if params.fast_fraction is None else params.fast_fraction[0]
+    shares = ((1.0 - fast)[:, None], fast[:, None])
+    speeds = (V_MAX_PER_L_OPT, FAST_SPEED_RATIO * V_MAX_PER_L_OPT)
+    typed = np.stack(
+        [
+            np.where(
+                present,
+                share
+                * f_max
+                * force_length(safe, fibre_opt, w)
+                * force_velocity(velocity, speed * fibre_opt),
+                0.0,
+            )
+            for share, speed in zip(shares, speeds, strict=True)
+        ]
     )
+    capacity = typed.sum(axis=0)
     active_force = np.maximum(
         force - np.where(present, passive_force(safe, f_max, fibre_opt, w), 0.0), 0.0
     )
+    active_force = np.where(agonist, active_force, 0.0)
     with np.errstate(divide="ignore", invalid="ignore"):
         needed = np.where(capacity > 0.0, active_force / capacity, np.inf)
     needed = np.where(agonist & (active_force > 0.0), needed, 0.0)
     clipped = np.clip(needed, 0.0, 1.0)
     unmade = np.where(agonist, active_force - clipped * capacity, 0.0)
     shortfall = muscles.arm * (unmade[..., LEFT] - unmade[..., RIGHT])
-    return Activations(passive_torque, active_torque, needed, clipped, shortfall, fibre, velocity)
+    return Activations(
+        passive_torque,
+        active_torque,
+        needed,
+        clipped,
+        shortfall,
+        fibre,
+        velocity,
+        typed,
+        active_force,
+    )
 
 
 def stimulation_for(
@@ -284,6 +314,83 @@ def stimulation_for(
     h = period / k
     slope = (np.roll(activation, -1, axis=0) - np.roll(activation, 1, axis=0)) / (2.0 * h)
     return (t_act * slope + b * activation) / (1.0 - (1.0 - b) * activation)
+
+
+# Cycles the marching runs before its stimulation is kept: the activations forget their
+# start within a few deactivation times (T_act / B = 50 ms), a cycle is 1 s.
+MARCH_CYCLES = 3
+BISECTION_STEPS = 50
+RELAX_TOLERANCE = 0.01  # of the muscle's full active force
+
+
+@njit(cache=True)
+def _step_force(u, a_s, a_f, h, slow, fast):
+    # Both types' activations after h with u held, and the force they make at the step's end.
+    u_s, u_f = recruitment_kernel(u)
+    s_ = activation_step_exact_kernel(a_s, u_s, h, B_ACTIVATION, T_ACTIVATION)
+    f_ = activation_step_exact_kernel(a_f, u_f, h, B_ACTIVATION, T_ACTIVATION_FAST)
+    return s_ * slow + f_ * fast, s_, f_
+
+
+@njit(cache=True)
+def march_stimulation(target, slow, fast, h, cycles, bisections):
+    """The stimulation (K, m) held over each step [t_k, t_k+1] of ``h`` s, marched through
+    ``cycles`` repeats of the periodic ``target`` force (K, m) N from rest, whose slow and
+    fast activations make the target at the step's end with capacities ``slow`` and
+    ``fast`` (K, m) N (found in ``bisections`` halvings: the force grows with u), and
+    each step's code: 0 reached, 1 too weak (u = 1), -1 could not relax (u = 0). The
+    last cycle's."""
+    k_n, m = target.shape
+    u_out = np.zeros((k_n, m))
+    code = np.zeros((k_n, m))
+    for j in range(m):
+        a_s = 0.0
+        a_f = 0.0
+        for c in range(cycles):
+            for k in range(k_n):
+                nxt = (k + 1) % k_n
+                want, cs, cf = target[nxt, j], slow[nxt, j], fast[nxt, j]
+                top, s1, f1 = _step_force(1.0, a_s, a_f, h, cs, cf)
+                low, s0, f0 = _step_force(0.0, a_s, a_f, h, cs, cf)
+                flag = 0.0
+                if want >= top:
+                    u, a_s, a_f = 1.0, s1, f1
+                    flag = 1.0 if want > top else 0.0
+                elif want <= low:
+                    # An idle muscle's activation decays without ever reaching zero: only
+                    # a residue above a hundredth of its strength counts as unrelaxed.
+                    u, a_s, a_f = 0.0, s0, f0
+                    flag = -1.0 if low - want > RELAX_TOLERANCE * (cs + cf) else 0.0
+                else:
+                    lo, hi = 0.0, 1.0
+                    for _ in range(bisections):
+                        mid = 0.5 * (lo + hi)
+                        if _step_force(mid, a_s, a_f, h, cs, cf)[0] < want:
+                            lo = mid
+                        else:
+                            hi = mid
+                    u = 0.5 * (lo + hi)
+                    _, a_s, a_f = _step_force(u, a_s, a_f, h, cs, cf)
+                if c == cycles - 1:
+                    u_out[k, j] = u
+                    code[k, j] = flag
+    return u_out, code
+
+
+def fibre_stimulation(
+    active_force: np.ndarray, capacity: np.ndarray, period: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The stimulation of muscles with slow and fast fibres (module docstring): for the
+    needed ``active_force`` (K, n, 2) N and the types' ``capacity`` (2, K, n, 2) N over one
+    cycle of ``period`` s, the stimulation held over each step whose two activations give
+    the needed force at the step's end. Returns it at the samples (the mean of the steps
+    around each, (K, n, 2)) and each step's reach: 0 reached, 1 too weak even at u = 1,
+    -1 the activations could not fall fast enough even at u = 0."""
+    k, n, _ = active_force.shape
+    flat = (active_force.reshape(k, -1), capacity[0].reshape(k, -1), capacity[1].reshape(k, -1))
+    u, code = march_stimulation(*flat, period / k, MARCH_CYCLES, BISECTION_STEPS)
+    held = u.reshape(k, n, 2)
+    return 0.5 * (held + np.roll(held, 1, axis=0)), code.reshape(k, n, 2)
 
 
 @dataclass(frozen=True)
@@ -407,16 +514,6 @@ def _timing(
     return timing, pattern
 
 
-def check_invertible(params: MuscleParameters) -> MuscleParameters:
-    """``params`` if its set 0 has one fibre type, else an `InputError`."""
-    if params.has_fibre_types:
-        raise InputError(
-            "the inverse does not yet handle two fibre types (fast_fraction): one stimulation "
-            "drives two activations."
-        )
-    return params
-
-
 def invert(
     robot: Robot,
     params: MuscleParameters,
@@ -433,7 +530,6 @@ def invert(
     """The stimulation set 0 of ``params`` needs for ``robot`` to swim ``target`` at
     ``frequency`` Hz in ``water`` (module docstring). ``motion`` reuses a `needed_motion`
     of the same body, target and water; ``forward`` swims the answer as a check."""
-    check_invertible(params)
     params = params.select([0]) if params.n_sets > 1 else params
     target = target_for_robot(robot, target)
     if motion is None:
@@ -441,8 +537,13 @@ def invert(
     period = 1.0 / motion.frequency
     muscles = joint_muscles(robot, params, motion.angle, motion.rate, moment_arm_form)
     solved = static_optimisation(params, muscles, motion.torque - muscles.tissue, period, w)
-    stimulation_needed = stimulation_for(solved.clipped, period)
-    stimulation = np.clip(stimulation_needed, 0.0, 1.0)
+    if params.has_fibre_types:
+        stimulation, reach = fibre_stimulation(solved.active_force, solved.capacity, period)
+        # Unreached steps read as outside [0, 1], as an unclipped inversion would.
+        stimulation_needed = stimulation + reach
+    else:
+        stimulation_needed = stimulation_for(solved.clipped, period)
+        stimulation = np.clip(stimulation_needed, 0.0, 1.0)
     timing, pattern = _timing(robot, motion.time, period, muscles.length, stimulation, motion.angle)
     answer = Inverse(
         label=label,
@@ -531,11 +632,18 @@ def _with_tendons(ratio: float):
     return change
 
 
+def _with_fast_fibres(share: float):
+    def change(robot: Robot, params: MuscleParameters) -> MuscleParameters:
+        return replace(params, fast_fraction=np.full(params.l_opt.shape, share))
+
+    return change
+
+
 # The sweep (docs/timing.md, "The inverse"): the water coefficients docs/water-sensitivity.md
 # found to move the swim most, at the ends of their plausible ranges (that page's table),
 # the other moment arm, the two parameters the answer leans on, the muscles' strength and
-# their pre-stretch, and series tendons (the unit's l_opt kept). Each entry: label, water
-# options, moment arm, parameter change.
+# their pre-stretch, series tendons (the unit's l_opt kept) and fast fibres. Each entry:
+# label, water options, moment arm, parameter change.
 SWEEP = (
     ("C_n 1.2 (cylinder)", {"head_normal_drag": 1.2, "body_normal_drag": 1.2}, "thesis", _as_given),
     ("C_n 6.2 (Webots)", {"head_normal_drag": 6.2, "body_normal_drag": 6.2}, "thesis", _as_given),
@@ -563,6 +671,8 @@ SWEEP = (
     ("l_opt at rest length (no pre-stretch)", {}, "thesis", _unstretched),
     ("tendon ratio 0.1", {}, "thesis", _with_tendons(0.1)),
     ("tendon ratio 1", {}, "thesis", _with_tendons(1.0)),
+    ("fast fibres 0.3", {}, "thesis", _with_fast_fibres(0.3)),
+    ("fast fibres 0.7", {}, "thesis", _with_fast_fibres(0.7)),
 )
 
 
@@ -612,9 +722,9 @@ class InverseStudy:
         onsets = np.array([a.timing.onset_phase[rear] for a in self.answers])
         second = (
             f"{kept} of the {len(self.answers)} answers (parameter sets, waters, arms, "
-            "strength, pre-stretch, tendons) reproduce the pattern; over them the rear "
-            f"half's needed onsets lie {np.nanmin(onsets):+.2f} to {np.nanmax(onsets):+.2f} "
-            "cycle after the longest length (the baseline's "
+            "strength, pre-stretch, tendons, fibre types) reproduce the pattern; over them "
+            f"the rear half's needed onsets lie {np.nanmin(onsets):+.2f} to "
+            f"{np.nanmax(onsets):+.2f} cycle after the longest length (the baseline's "
             f"{np.nanmin(onsets[0]):+.2f} to {np.nanmax(onsets[0]):+.2f})."
         )
         worst = float(base.infeasible_share.max())
@@ -670,11 +780,6 @@ def run_inverse_study(
     ``sweep`` the `SWEEP` on the first set; ``progress`` hears one line per answer."""
     if not parameter_sets:
         raise InputError("the inverse study needs at least one parameter set.")
-    for name, params in parameter_sets:
-        try:
-            check_invertible(params)
-        except InputError as exc:
-            raise InputError(f"parameter set {name!r}: {exc}") from None
     water = Water() if water is None else water
     target = target_for_robot(robot, target)
     motion = needed_motion(robot, target, frequency, water)
