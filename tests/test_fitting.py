@@ -9,6 +9,7 @@ import sqlite3
 import subprocess
 import sys
 import time
+from dataclasses import replace
 
 import fake
 import numpy as np
@@ -582,3 +583,29 @@ def test_the_command_line_prints_a_swarm_warning_as_one_line(capsys):
     out = capsys.readouterr()
     lines = [line for line in (out.out + out.err).splitlines() if "stopped being finite" in line]
     assert lines == ["warning: 3 of the 4 sets of iteration 2 stopped being finite."]
+
+
+def test_a_fit_with_the_robot_s_armature_is_swum_with_it(tmp_path):
+    """fit --motor-armature: the objective simulates the robot's motors, the store keeps
+    it, and the report swims the best set with it: one error on both paths."""
+    store = tmp_path / "runs.sqlite"
+    done = run(
+        "fit", "--population", "8", "--iterations", "2", "--duration", "3", "--transient",
+        "1", "--motor-armature", "0.005", "--store", store, "--name", "arm",
+    )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    with RunStore(store) as runs:
+        record = runs.run("arm")
+    config = FitConfig.from_dict(record.config)
+    assert config.motor_armature == 0.005
+    _, objective = config.build()
+    setup = config.swim_setup(record.best_unit, built=config.build())
+    assert setup.motor_armature == 0.005
+    from salamuscle.swim import simulate_swim
+
+    _, swum, _ = simulate_swim(replace(setup, step_check=False))
+    assert swum.error == pytest.approx(record.best_evaluation["error"], rel=1e-9)
+    bare = objective.simulate(setup.params, motor_armature=0.0)
+    assert analysis.trajectory_error(bare, objective.target, 1.0, 1.0)[0] != pytest.approx(
+        swum.error, rel=1e-3
+    )  # the armature changes the swim

@@ -87,7 +87,10 @@ def test_metrics_json_holds_the_promised_keys_consistently(swim_dir):
     )
     assert metrics["run"]["parameters"]["source"] == "fitted"
     assert metrics["run"]["parameters"]["f_max"] == fitted.f_max[0].tolist()
-    assert metrics["limit_warnings"] == [] and min(min(metrics["shortest_muscle_length_m"])) > 0
+    # Off its stops and never slack; faster than v_max at a few joints (issue 24).
+    [note] = metrics["limit_warnings"]
+    assert "faster than their v_max" in note
+    assert min(min(metrics["shortest_muscle_length_m"])) > 0
     # The amplitudes in the JSON are those of the angles in the time series.
     data = np.genfromtxt(swim_dir / "timeseries.csv", delimiter=",", names=True)
     window = data["time_s"] >= 5.0 - 1e-9

@@ -48,7 +48,9 @@ class SwimSetup:
     muscles' moment arm (`salamuscle.model.joint.moment_arm`), whether the swim is checked
     against the same swim at half the step (`check_step`), and the EMG wave speed (BL per
     cycle) the stimulation was built with, which the swim's parameters.toml records so that
-    the set is swum again, or driven on the robot, with the same EMG."""
+    the set is swum again, or driven on the robot, with the same EMG; ``motor_armature``
+    (kg*m^2) the motors' rotor inertia added at each actuated joint (0: the thesis' Webots
+    body; the robot's modules have one, docs/robot.md)."""
 
     robot: Robot
     params: MuscleParameters
@@ -64,6 +66,7 @@ class SwimSetup:
     moment_arm: str = "thesis"
     step_check: bool = True
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
+    motor_armature: float = 0.0
 
     @property
     def frequency(self) -> float:
@@ -85,6 +88,7 @@ def prepare_swim(
     moment_arm: str = "thesis",
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED,
     step_check: bool = True,
+    motor_armature: float = 0.0,
 ) -> SwimSetup:
     """Check every input before anything runs or is written. Without ``params``, the
     packaged set `salamuscle.io.parameter_file.default_set` picks: the ``fitted`` one for the
@@ -136,6 +140,7 @@ def prepare_swim(
         moment_arm,
         bool(step_check),
         check_emg_wave_speed(emg_wave_speed),
+        float(validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2")),
     )
 
 
@@ -232,6 +237,7 @@ def _run(setup: SwimSetup, dt: float) -> Trajectory:
         water=setup.water,
         w=setup.w,
         moment_arm=setup.moment_arm,
+        motor_armature=setup.motor_armature,
     )
 
 
@@ -394,6 +400,7 @@ def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
         "transient_s": setup.transient,
         "w": rescaled_w() if setup.w is None else setup.w,
         "moment_arm": setup.moment_arm,
+        "motor_armature_kg_m2": setup.motor_armature,
         "water_reactive": setup.water.reactive,
         "target": setup.target.source,
         "parameters": {

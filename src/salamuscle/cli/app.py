@@ -55,6 +55,14 @@ MomentArmOption = Annotated[
     ),
 ]
 
+MotorArmatureOption = Annotated[
+    float,
+    typer.Option(
+        help="Rotor inertia of a motor through its gearbox at each actuated joint (kg*m^2; "
+        "0: the thesis' Webots body; the robot's modules: 0.005, docs/robot.md)."
+    ),
+]
+
 EmgWaveSpeedOption = Annotated[
     float,
     typer.Option(

@@ -16,6 +16,7 @@ from salamuscle.base.errors import InputError
 from salamuscle.cli.app import (
     EmgWaveSpeedOption,
     MomentArmOption,
+    MotorArmatureOption,
     NoTailOption,
     RobotOption,
     StopFlag,
@@ -188,6 +189,7 @@ def fit(
             "position_bl, onset_after_longest_cycles (study inverse writes needed_timing.csv)."
         ),
     ] = None,
+    motor_armature: MotorArmatureOption = 0.0,
     scheduler: SchedulerOption = None,
 ) -> None:
     """Fit the muscle parameters so that the robot swims like the salamander."""
@@ -221,6 +223,7 @@ def fit(
             emg_wave_speed=emg_wave_speed,
             timing_weight=timing_weight,
             timing_reference=timing_reference,
+            motor_armature=motor_armature,
         )
         config.build()  # every input is checked before the store is touched
         name = name or (

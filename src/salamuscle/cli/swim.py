@@ -12,6 +12,7 @@ from rich.table import Table
 from salamuscle.cli.app import (
     AnimationOption,
     MomentArmOption,
+    MotorArmatureOption,
     NoTailOption,
     OverwriteOption,
     RobotOption,
@@ -77,6 +78,7 @@ def swim(
             help="Swim again at half the step and refuse numbers that move by more than 3 %."
         ),
     ] = True,
+    motor_armature: MotorArmatureOption = 0.0,
     overwrite: OverwriteOption = False,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("swim"),
 ) -> None:
@@ -108,6 +110,7 @@ def swim(
         moment_arm,
         emg_wave_speed,
         step_check,
+        motor_armature,
     )
     if dt is None and body.step is not None:
         console.print(

@@ -83,12 +83,14 @@ class Objective:
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED  # BL per cycle, `salamuscle.model.emg`
     timing_weight: float = 0.0
     timing_reference: TimingReference | None = None
+    motor_armature: float = 0.0  # kg*m^2 at each actuated joint: the robot's motors
 
     def __post_init__(self) -> None:
         if self.fitness not in FITNESS:
             raise InputError(f"fitness must be one of {', '.join(FITNESS)}, got {self.fitness!r}.")
         validation.at_least("limit_penalty", self.limit_penalty, 0.0)
         validation.at_least("timing_weight", self.timing_weight, 0.0)
+        validation.at_least("motor armature", self.motor_armature, 0.0, " kg*m^2")
         if self.timing_weight > 0 and self.timing_reference is None:
             object.__setattr__(self, "timing_reference", published_reference())
         check_moment_arm(self.moment_arm)
@@ -131,6 +133,7 @@ class Objective:
             "record_muscles": False,
             "w": self.w,
             "moment_arm": self.moment_arm,
+            "motor_armature": self.motor_armature,
             "energy_model": "umberger2010" if self.fitness != "inverse-error" else None,
         } | options
         return simulate(self.robot, params, emg, self.duration, **settings)

@@ -51,7 +51,9 @@ class FitConfig:
     store keeps the step searched. ``timing_weight`` and ``timing_reference`` (a reference
     CSV, or None for the published fish onsets) add the timing term to the fitness
     (`salamuscle.fitting.timing_objective`); with a timing term the run also keeps the
-    front of error against timing distance over every set it evaluated."""
+    front of error against timing distance over every set it evaluated. ``motor_armature``
+    (kg*m^2) fits the body with the robot's motors (docs/robot.md), and its report swims
+    it so."""
 
     robot: str = "salamander"
     tail: bool = True
@@ -75,6 +77,7 @@ class FitConfig:
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
     timing_weight: float = 0.0
     timing_reference: str | None = None
+    motor_armature: float = 0.0
 
     def __post_init__(self) -> None:
         if self.optimizer not in OPTIMIZERS:
@@ -139,6 +142,7 @@ class FitConfig:
             emg_wave_speed=self.emg_wave_speed,
             timing_weight=self.timing_weight,
             timing_reference=load_reference(self.timing_reference) if self.timing_weight else None,
+            motor_armature=self.motor_armature,
         )
         return space, objective
 
@@ -169,6 +173,7 @@ class FitConfig:
             params_source=params_source,
             moment_arm=objective.moment_arm,
             emg_wave_speed=objective.emg_wave_speed,
+            motor_armature=objective.motor_armature,
         )
 
 
