@@ -230,9 +230,12 @@ def test_the_robot_head_refuses_tendons_and_applies_the_tissue():
     with pytest.raises(InputError, match="rigid tendons"):
         Drive(robot, params=MuscleParameters.uniform(8, tendon_ratio=0.2))
     theta, rate = np.linspace(-0.2, 0.2, 8), np.linspace(0.5, -0.5, 8)
-    bare = Drive(robot, "passive").step(0.0, 0.01, theta, rate).torque
+    # The law's torque at the measured state (the implicit law then holds it, test_head_law).
+    bare = Drive(robot, "passive", law="explicit").step(0.0, 0.01, theta, rate).torque
     tissue = MuscleParameters.uniform(8, tissue_stiffness=0.7, tissue_damping=0.05)
-    with_tissue = Drive(robot, "passive", tissue).step(0.0, 0.01, theta, rate).torque
+    with_tissue = (
+        Drive(robot, "passive", tissue, law="explicit").step(0.0, 0.01, theta, rate).torque
+    )
     assert with_tissue == pytest.approx(bare - 0.7 * theta - 0.05 * rate, abs=1e-12)
 
 
