@@ -66,7 +66,8 @@ def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
         p = fitted
         drive.activation = np.full((n, 2), 0.5)
         *_, damping, stiffness = _muscles(
-            drive.activation, np.zeros((n, 2)), 1e-9, False, theta, w, ROBOT.segment_lengths,
+            drive.activation, np.zeros((n, 2)), False, np.zeros(n), np.zeros((n, 2)), 1e-9,
+            False, theta, w, ROBOT.segment_lengths,
             p.f_max[0], p.l_opt[0], p.r[0], p.tissue_stiffness[0], p.tissue_damping[0], drive.w,
             2.0,
         )  # fmt: skip
@@ -114,3 +115,34 @@ def test_an_emulated_body_that_goes_unstable_says_when_and_why():
     message = str(caught.value)
     assert "c T / I = " in message and "at joint " in message and "T = 8 ms" in message
     assert "--head-law implicit" in message
+
+
+def test_the_head_runs_two_fibre_types():
+    """The head's law takes a fast-fibre share, as the engine does: its torque is
+    r/2 (F_left - F_right) with F = (1 - phi) F_max a_slow f_l f_v(v_max) + phi F_max
+    a_fast f_l f_v(2.5 v_max) + F_pe (MODEL.md, docs/model.md), the two activations the
+    head's own; the emulated robot swims on it."""
+    from dataclasses import replace
+
+    from salamuscle.model.muscle import force_length, force_velocity, passive_force
+
+    fitted, _ = load_parameters("fitted", ROBOT)
+    n, phi = ROBOT.n_joints, 0.3
+    theta, rate = np.linspace(-0.2, 0.25, n), np.linspace(0.6, -0.4, n)
+    params = replace(fitted, fast_fraction=np.full((1, n), phi))
+    typed = Drive(ROBOT, "muscle", params, ReconstructedEMG.for_robot(ROBOT, 1.0), law="explicit")
+    out = typed.step(0.004, 0.004, theta, rate)
+    assert (typed.activation_fast > 0).any()
+    f_max, l_opt, r = (x[0][:, None] for x in (params.f_max, params.l_opt, params.r))
+    length, velocity = out.length, out.velocity
+    shape = f_max * force_length(length, l_opt, typed.w)
+    force = (
+        (1 - phi) * typed.activation * shape * force_velocity(velocity, 2.0 * l_opt)
+        + phi * typed.activation_fast * shape * force_velocity(velocity, 5.0 * l_opt)
+        + passive_force(length, f_max, l_opt, typed.w)
+    )
+    assert out.torque == pytest.approx(0.5 * r[:, 0] * (force[:, 0] - force[:, 1]), rel=1e-12)
+    run = emulate(ROBOT, Drive(ROBOT, "muscle", params, ReconstructedEMG.for_robot(ROBOT, 1.0)),
+                  LoopSettings(duration_s=6.0))  # fmt: skip
+    error = float(analysis.trajectory_error(run.trajectory, thesis_target(), 5.0, 1.0)[0])
+    assert np.isfinite(error) and error < 1.0

@@ -20,6 +20,12 @@ from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
 from salamuscle.model.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metabolic_rate_kernel
+from salamuscle.model.fibres import (
+    FAST_SPEED_RATIO,
+    T_ACTIVATION_FAST,
+    fibre_state_kernel,
+    recruitment_kernel,
+)
 from salamuscle.model.joint import (
     joint_torque_kernel,
     length_rate_kernel,
@@ -33,7 +39,6 @@ from salamuscle.model.muscle import (
     V_MAX_PER_L_OPT,
     activation_step_euler_kernel,
     activation_step_exact_kernel,
-    muscle_state_kernel,
 )
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.wave import JointWave
@@ -114,11 +119,10 @@ class Drive:
                 f"the robot's head takes one parameter set for {na} joints, got "
                 f"{params.n_sets} for {params.n_joints}."
             )
-        if params.has_tendons or params.has_fibre_types:
+        if params.has_tendons:
             raise InputError(
-                "the robot's head runs the thesis' muscles, rigid tendons and one fibre "
-                "population: give a parameter set without tendon_ratio and fast_fraction "
-                "(muscle-tendon units and fibre types are simulated only)."
+                "the robot's head runs rigid tendons: give a parameter set without "
+                "tendon_ratio (muscle-tendon units are simulated only)."
             )
         if mode == "muscle":
             stimulation = ReconstructedEMG.for_robot(robot) if stimulation is None else stimulation
@@ -142,7 +146,8 @@ class Drive:
         )
         self.activation_update = activation
         self.w = rescaled_w() if w is None else float(validation.positive("w", w))
-        self.activation = np.zeros((na, 2))
+        self.activation = np.zeros((na, 2))  # the slow fibres' with two fibre types
+        self.activation_fast = np.zeros((na, 2))  # the fast fibres' (zero with one type)
         self.law = law
         self.inertia = (
             joint_inertia(robot)
@@ -156,10 +161,10 @@ class Drive:
     def warm_up(self) -> None:
         """Run the cycle's computation once and forget it: its compiled code is loaded
         before the first real cycle, which would otherwise take tens of ms."""
-        saved = self.activation.copy()
+        saved = self.activation.copy(), self.activation_fast.copy()
         zeros = np.zeros(self.robot.n_joints)
         self.step(0.0, 1e-3, zeros, zeros)
-        self.activation = saved
+        self.activation, self.activation_fast = saved
 
     def stimulation_at(self, time: float) -> np.ndarray:
         """The stimulation (n, 2) at ``time`` (s) of the run, the set's time lag applied:
@@ -195,8 +200,13 @@ class Drive:
             return DriveOutput(torque, zeros, zeros, zeros, zeros, zeros, zeros)
         u = self.stimulation_at(time) if self.mode == "muscle" else zeros
         p = self.params
+        types = p.has_fibre_types
+        fast = p.fast_fraction[0] if types else np.zeros(na)
         torque, lengths, velocity, force, energy, damping, stiffness = _muscles(
             self.activation,
+            self.activation_fast,
+            types,
+            fast,
             u,
             dt,
             self.activation_update == "euler",
@@ -217,7 +227,10 @@ class Drive:
             self.largest_damping_ratio = (float(ratio[worst]), worst)
         if self.law == "implicit":
             torque = implicit_torque(torque, damping, stiffness, theta_dot, dt, self.inertia)
-        return DriveOutput(torque, u, self.activation.copy(), lengths, velocity, force, energy)
+        # With two fibre types the log keeps the force-weighted activation, as the engine
+        # records it.
+        mixed = (1.0 - fast)[:, None] * self.activation + fast[:, None] * self.activation_fast
+        return DriveOutput(torque, u, mixed, lengths, velocity, force, energy)
 
 
 def implicit_torque(
@@ -239,9 +252,27 @@ def implicit_torque(
 
 @njit(cache=True)
 def _muscles(
-    activation, u, dt, euler, theta, theta_dot, d, f_max, l_opt, r, k_tissue, c_tissue, w, v_rel
+    activation,
+    activation_fast,
+    types,
+    fast,
+    u,
+    dt,
+    euler,
+    theta,
+    theta_dot,
+    d,
+    f_max,
+    l_opt,
+    r,
+    k_tissue,
+    c_tissue,
+    w,
+    v_rel,
 ):
-    """Advance ``activation`` (n, 2) in place over ``dt`` with ``u`` held, then the two
+    """Advance ``activation`` (n, 2) in place over ``dt`` with ``u`` held (with fibre
+    ``types``, the slow fibres' and ``activation_fast`` the fast ones', their shares
+    1 - ``fast`` : ``fast``, recruited by `salamuscle.model.fibres`), then the two
     muscles' lengths, velocities, forces and metabolic rates and the joint torque (the
     muscles' and the parallel tissue's, ``k_tissue`` N*m/rad and ``c_tissue`` N*m*s/rad) at
     each joint's measured state, with the engine's kernels. A muscle more than fully active
@@ -265,24 +296,38 @@ def _muscles(
         damping[j] = c_tissue[j]
         stiffness[j] = k_tissue[j]
         for s in range(2):
+            u_slow, u_fast = recruitment_kernel(u[j, s]) if types else (u[j, s], 0.0)
             a = activation[j, s]
+            a_f = activation_fast[j, s]
             if euler:
-                a = activation_step_euler_kernel(a, u[j, s], dt, B_ACTIVATION, T_ACTIVATION)
+                a = activation_step_euler_kernel(a, u_slow, dt, B_ACTIVATION, T_ACTIVATION)
+                a_f = activation_step_euler_kernel(
+                    a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST
+                )
             else:
-                a = activation_step_exact_kernel(a, u[j, s], dt, B_ACTIVATION, T_ACTIVATION)
+                a = activation_step_exact_kernel(a, u_slow, dt, B_ACTIVATION, T_ACTIVATION)
+                a_f = activation_step_exact_kernel(
+                    a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST
+                )
             activation[j, s] = a
+            activation_fast[j, s] = a_f
             a = min(max(a, 0.0), 1.0)
+            a_f = min(max(a_f, 0.0), 1.0)
             l, v = lengths[j, s], velocity[j, s]
-            f_ce, f_pe, dfdl, dfdv = muscle_state_kernel(a, l, v, f_max[j], l_opt[j], w, v_rel)
+            f_ce, f_pe, dfdl, dfdv = fibre_state_kernel(
+                types, a, a_f, fast[j], l, v, f_max[j], l_opt[j], w, v_rel
+            )
             force[j, s] = f_ce + f_pe
             # dl/dtheta = -rate on the left, +rate on the right, dv/dtheta' likewise; the
             # torque is r/2 (F_left - F_right), so both sides add r/2 rate dF/dl.
             stiffness[j] += 0.5 * r[j] * rate * dfdl
             damping[j] -= 0.5 * r[j] * rate * dfdv
+            # As the engine charges two fibre types: the muscle's own slow share, the fast
+            # fibres' v_max and the force-weighted activation.
             energy[j, s] = metabolic_rate_kernel(
                 UMBERGER_2010,
                 u[j, s],
-                a,
+                (1.0 - fast[j]) * a + fast[j] * a_f if types else a,
                 l,
                 v,
                 f_ce,
@@ -290,8 +335,8 @@ def _muscles(
                 f_max[j],
                 l_opt[j],
                 w,
-                v_rel,
-                SLOW_FIBRE_FRACTION,
+                FAST_SPEED_RATIO * v_rel if types else v_rel,
+                1.0 - fast[j] if types else SLOW_FIBRE_FRACTION,
                 True,
             )[3]
         torque[j] = joint_torque_kernel(force[j, 0], force[j, 1], r[j])

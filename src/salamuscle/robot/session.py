@@ -119,7 +119,7 @@ def emulate(
         # Two cycles on the simulated clock first, so that whatever the run compiles is
         # compiled (or loaded from the cache) before the robot's thread and the wall clock
         # start: a compile in that thread holds its lock for minutes on a cold cache.
-        saved = drive.activation.copy()
+        saved = drive.activation.copy(), drive.activation_fast.copy()
         emulate(
             robot,
             drive,
@@ -130,7 +130,7 @@ def emulate(
             motor_armature=motor_armature,
             plant_dt=plant_dt,
         )
-        drive.activation = saved
+        drive.activation, drive.activation_fast = saved
     channel = f"salamuscle-{uuid.uuid4()}"  # a bus of its own: runs in one process stay apart
     simulated = clock == "simulated"
     head = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
