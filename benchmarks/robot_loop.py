@@ -1,6 +1,6 @@
 """The robot head's loop on this machine: the compute of one cycle for 8 joints (muscle
 mode: stimulation, activation, muscle forces, torques, energy rates; the implicit law, the
-explicit one, and two fibre types) against the same
+explicit one, two fibre types, and muscle-tendon units) against the same
 computation through the public numpy functions (the reference, same run), and the jitter
 of the real-time loop against the robot emulated in a thread.
 
@@ -24,11 +24,18 @@ from salamuscle.robot.drive import Drive
 from salamuscle.robot.session import emulate, robot_test_stimulation
 
 
-def drive_cycle_us(cycles: int, fast_fraction: float | None = None, law: str = "implicit") -> float:
+def drive_cycle_us(
+    cycles: int,
+    fast_fraction: float | None = None,
+    law: str = "implicit",
+    tendon_ratio: float | None = None,
+) -> float:
     robot = morphology.preset("salamander")
     params = MuscleParameters.uniform(8)
     if fast_fraction is not None:
         params = dataclasses.replace(params, fast_fraction=np.full((1, 8), fast_fraction))
+    if tendon_ratio is not None:
+        params = dataclasses.replace(params, tendon_ratio=np.full((1, 8), tendon_ratio))
     drive = Drive(robot, "muscle", params, robot_test_stimulation(robot), law=law)
     rng = np.random.default_rng(0)
     theta, theta_dot = rng.uniform(-0.5, 0.5, 8), rng.uniform(-3.0, 3.0, 8)
@@ -84,11 +91,12 @@ def main() -> None:
     ours = drive_cycle_us(args.cycles)
     explicit = drive_cycle_us(args.cycles, law="explicit")
     typed = drive_cycle_us(args.cycles, fast_fraction=0.3)
+    units = drive_cycle_us(args.cycles, tendon_ratio=0.3)
     reference = numpy_cycle_us(max(1, args.cycles // 10))
     print(
         f"compute per cycle, 8 joints: {ours:.1f} us (numpy reference {reference:.1f} us, "
         f"ratio {reference / ours:.1f}); the explicit law {explicit:.1f} us; two fibre types "
-        f"(fast share 0.3) {typed:.1f} us"
+        f"(fast share 0.3) {typed:.1f} us; tendons (ratio 0.3) {units:.1f} us"
     )
     t, p99 = realtime_jitter(args.seconds, args.period)
     print(

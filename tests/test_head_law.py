@@ -66,7 +66,8 @@ def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
         p = fitted
         drive.activation = np.full((n, 2), 0.5)
         *_, damping, stiffness = _muscles(
-            drive.activation, np.zeros((n, 2)), False, np.zeros(n), np.zeros((n, 2)), 1e-9,
+            drive.activation, np.zeros((n, 2)), np.full((n, 2), np.nan), np.zeros(n), False,
+            np.zeros(n), np.zeros((n, 2)), 1e-9,
             False, theta, w, ROBOT.segment_lengths,
             p.f_max[0], p.l_opt[0], p.r[0], p.tissue_stiffness[0], p.tissue_damping[0], drive.w,
             2.0,
@@ -144,5 +145,60 @@ def test_the_head_runs_two_fibre_types():
     assert out.torque == pytest.approx(0.5 * r[:, 0] * (force[:, 0] - force[:, 1]), rel=1e-12)
     run = emulate(ROBOT, Drive(ROBOT, "muscle", params, ReconstructedEMG.for_robot(ROBOT, 1.0)),
                   LoopSettings(duration_s=6.0))  # fmt: skip
+    error = float(analysis.trajectory_error(run.trajectory, thesis_target(), 5.0, 1.0)[0])
+    assert np.isfinite(error) and error < 1.0
+
+
+def test_the_head_runs_muscle_tendon_units():
+    """With series tendons the head keeps each fibre's length as a state: at rest it sits
+    where the tendon and the parallel element balance (the closed form of
+    salamuscle.model.tendon); a short tendon tends to the rigid muscle as the period
+    shrinks; the emulated robot swims on units of ratio 0.1."""
+    from dataclasses import replace
+
+    from salamuscle.model.tendon import passive_fibre_length
+
+    fitted, _ = load_parameters("fitted", ROBOT)
+    n = ROBOT.n_joints
+    theta, still = np.linspace(-0.2, 0.25, n), np.zeros(n)
+    units = replace(fitted, tendon_ratio=np.full((1, n), 0.3))
+    idle = Drive(ROBOT, "passive", units, law="explicit")
+    for k in range(200):
+        out = idle.step(0.01 * k, 0.01, theta, still)
+    for j in range(n):
+        for s in range(2):
+            unit = out.length[j, s]  # the fibre's; the unit's is the geometry's
+            l_mtu = ROBOT.segment_lengths[j] + (1 if s else -1) * fitted.r[0, j] * np.tan(
+                theta[j] / 2
+            )
+            expected = passive_fibre_length(l_mtu, fitted.l_opt[0, j], 0.3, idle.w)
+            assert unit == pytest.approx(expected, rel=1e-6)
+    emg = ReconstructedEMG.for_robot(ROBOT, 1.0)
+    phase = np.arange(n)
+
+    def gap(period: float) -> float:
+        # The joints move as a wave, angles and rates consistent; the largest torque gap
+        # relative to the largest torque, once the fibres have left their start.
+        rigid = Drive(ROBOT, "muscle", fitted, emg, law="explicit")
+        short = Drive(ROBOT, "muscle", replace(fitted, tendon_ratio=np.full((1, n), 1e-3)),
+                      emg, law="explicit")  # fmt: skip
+        worst = 0.0
+        for k in range(round(0.4 / period)):
+            t = period * k
+            angle = 0.2 * np.sin(2 * np.pi * t - phase)
+            speed = 0.4 * np.pi * np.cos(2 * np.pi * t - phase)
+            a = rigid.step(t, period, angle, speed).torque
+            b = short.step(t, period, angle, speed).torque
+            if t > 0.04:
+                worst = max(worst, np.max(np.abs(b - a)) / np.max(np.abs(a)))
+        return worst
+
+    # The head steps the fibre by backward Euler over its period, so its velocity lags the
+    # unit's by half a period: a short tendon tends to the rigid muscle as the period
+    # shrinks (measured: 15 % at 2 ms, mostly near the force-velocity kink; 4 % at 0.25 ms).
+    coarse, fine = gap(2e-3), gap(2.5e-4)
+    assert fine < 0.5 * coarse and fine < 0.06
+    tendons = replace(fitted, tendon_ratio=np.full((1, n), 0.1))
+    run = emulate(ROBOT, Drive(ROBOT, "muscle", tendons, emg), LoopSettings(duration_s=6.0))
     error = float(analysis.trajectory_error(run.trajectory, thesis_target(), 5.0, 1.0)[0])
     assert np.isfinite(error) and error < 1.0

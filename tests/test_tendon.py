@@ -223,12 +223,10 @@ def test_tendon_spaces_open_one_ratio_per_joint_or_one_for_the_body():
         thesis_space("full+tendon+tendon", robot)
 
 
-def test_the_robot_head_refuses_tendons_and_applies_the_tissue():
+def test_the_robot_head_applies_the_tissue():
     from salamuscle.robot.drive import Drive
 
     robot = morphology.preset("salamander")
-    with pytest.raises(InputError, match="rigid tendons"):
-        Drive(robot, params=MuscleParameters.uniform(8, tendon_ratio=0.2))
     theta, rate = np.linspace(-0.2, 0.2, 8), np.linspace(0.5, -0.5, 8)
     # The law's torque at the measured state (the implicit law then holds it, test_head_law).
     bare = Drive(robot, "passive", law="explicit").step(0.0, 0.01, theta, rate).torque

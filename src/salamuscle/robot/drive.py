@@ -23,7 +23,6 @@ from salamuscle.model.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metaboli
 from salamuscle.model.fibres import (
     FAST_SPEED_RATIO,
     T_ACTIVATION_FAST,
-    fibre_state_kernel,
     recruitment_kernel,
 )
 from salamuscle.model.joint import (
@@ -41,6 +40,12 @@ from salamuscle.model.muscle import (
     activation_step_exact_kernel,
 )
 from salamuscle.model.parameters import MuscleParameters
+from salamuscle.model.tendon import (
+    balanced_fibre_kernel,
+    passive_fibre_length_kernel,
+    unit_lengths_kernel,
+    unit_side_kernel,
+)
 from salamuscle.model.wave import JointWave
 from salamuscle.robot import defaults
 
@@ -57,9 +62,15 @@ def joint_inertia(robot: Robot, motor_armature: float = defaults.MOTOR_ARMATURE)
     The chain and the water add to it, so the law errs on the side of damping."""
     armature = float(validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2"))
     behind = robot.modules[1 : robot.n_joints + 1]
-    return np.array(
-        [m.mass * (m.length**2 + m.width**2) / 12 + m.mass * (m.length / 2) ** 2 for m in behind]
-    ) + armature
+    return (
+        np.array(
+            [
+                m.mass * (m.length**2 + m.width**2) / 12 + m.mass * (m.length / 2) ** 2
+                for m in behind
+            ]
+        )
+        + armature
+    )
 
 
 @dataclass(frozen=True)
@@ -119,11 +130,6 @@ class Drive:
                 f"the robot's head takes one parameter set for {na} joints, got "
                 f"{params.n_sets} for {params.n_joints}."
             )
-        if params.has_tendons:
-            raise InputError(
-                "the robot's head runs rigid tendons: give a parameter set without "
-                "tendon_ratio (muscle-tendon units are simulated only)."
-            )
         if mode == "muscle":
             stimulation = ReconstructedEMG.for_robot(robot) if stimulation is None else stimulation
             if stimulation.n_joints != na:
@@ -148,6 +154,9 @@ class Drive:
         self.w = rescaled_w() if w is None else float(validation.positive("w", w))
         self.activation = np.zeros((na, 2))  # the slow fibres' with two fibre types
         self.activation_fast = np.zeros((na, 2))  # the fast fibres' (zero with one type)
+        # The fibres' lengths (m) of muscle-tendon units, a state of their own; NaN until
+        # the first cycle sets them at their passive balance (unused for rigid tendons).
+        self.fibre = np.full((na, 2), np.nan)
         self.law = law
         self.inertia = (
             joint_inertia(robot)
@@ -161,10 +170,10 @@ class Drive:
     def warm_up(self) -> None:
         """Run the cycle's computation once and forget it: its compiled code is loaded
         before the first real cycle, which would otherwise take tens of ms."""
-        saved = self.activation.copy(), self.activation_fast.copy()
+        saved = self.activation.copy(), self.activation_fast.copy(), self.fibre.copy()
         zeros = np.zeros(self.robot.n_joints)
         self.step(0.0, 1e-3, zeros, zeros)
-        self.activation, self.activation_fast = saved
+        self.activation, self.activation_fast, self.fibre = saved
 
     def stimulation_at(self, time: float) -> np.ndarray:
         """The stimulation (n, 2) at ``time`` (s) of the run, the set's time lag applied:
@@ -205,6 +214,8 @@ class Drive:
         torque, lengths, velocity, force, energy, damping, stiffness = _muscles(
             self.activation,
             self.activation_fast,
+            self.fibre,
+            p.tendon_ratio[0],
             types,
             fast,
             u,
@@ -254,6 +265,8 @@ def implicit_torque(
 def _muscles(
     activation,
     activation_fast,
+    fibre,
+    tendon_ratio,
     types,
     fast,
     u,
@@ -301,27 +314,43 @@ def _muscles(
             a_f = activation_fast[j, s]
             if euler:
                 a = activation_step_euler_kernel(a, u_slow, dt, B_ACTIVATION, T_ACTIVATION)
-                a_f = activation_step_euler_kernel(
-                    a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST
-                )
+                a_f = activation_step_euler_kernel(a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST)
             else:
                 a = activation_step_exact_kernel(a, u_slow, dt, B_ACTIVATION, T_ACTIVATION)
-                a_f = activation_step_exact_kernel(
-                    a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST
-                )
+                a_f = activation_step_exact_kernel(a_f, u_fast, dt, B_ACTIVATION, T_ACTIVATION_FAST)
             activation[j, s] = a
             activation_fast[j, s] = a_f
             a = min(max(a, 0.0), 1.0)
             a_f = min(max(a_f, 0.0), 1.0)
-            l, v = lengths[j, s], velocity[j, s]
-            f_ce, f_pe, dfdl, dfdv = fibre_state_kernel(
-                types, a, a_f, fast[j], l, v, f_max[j], l_opt[j], w, v_rel
-            )
-            force[j, s] = f_ce + f_pe
+            l_mtu, v_mtu = lengths[j, s], velocity[j, s]
+            l_fo, l_slack = unit_lengths_kernel(l_opt[j], tendon_ratio[j])
+            l, v = l_mtu, v_mtu
+            if l_slack > 0.0:
+                # The fibre balances its tendon at the measured unit length, a backward
+                # Euler step over the period from its last length (as the engine's fibre
+                # follows the joint's new state).
+                last = fibre[j, s]
+                if not last == last:  # NaN: the first cycle starts at the passive balance
+                    last = passive_fibre_length_kernel(l_mtu, l_fo, l_slack, w)
+                l = balanced_fibre_kernel(
+                    types, a, a_f, fast[j], l_mtu, last, last, dt, f_max[j], l_fo, l_slack,
+                    w, v_rel,
+                )  # fmt: skip
+                v = (last - l) / dt
+                fibre[j, s] = l
+                lengths[j, s], velocity[j, s] = l, v
+            unit_force, f_ce, _, dfdl, c_unit, _, _ = unit_side_kernel(
+                types, a, a_f, fast[j], l_mtu, v_mtu, v_mtu, l, v, v, l, dt, f_max[j], l_fo,
+                l_slack, w, v_rel,
+            )  # fmt: skip
+            f_pe = unit_force - f_ce
+            force[j, s] = unit_force
             # dl/dtheta = -rate on the left, +rate on the right, dv/dtheta' likewise; the
-            # torque is r/2 (F_left - F_right), so both sides add r/2 rate dF/dl.
+            # torque is r/2 (F_left - F_right), so both sides add r/2 rate dF/dl and the
+            # damping r/2 rate c (c = -dF/dv of a rigid muscle; a unit's fibre damping is in
+            # its series slope, as in the engine).
             stiffness[j] += 0.5 * r[j] * rate * dfdl
-            damping[j] -= 0.5 * r[j] * rate * dfdv
+            damping[j] += 0.5 * r[j] * rate * c_unit
             # As the engine charges two fibre types: the muscle's own slow share, the fast
             # fibres' v_max and the force-weighted activation.
             energy[j, s] = metabolic_rate_kernel(
@@ -333,7 +362,7 @@ def _muscles(
                 f_ce,
                 f_ce + f_pe,
                 f_max[j],
-                l_opt[j],
+                l_fo,
                 w,
                 FAST_SPEED_RATIO * v_rel if types else v_rel,
                 1.0 - fast[j] if types else SLOW_FIBRE_FRACTION,
