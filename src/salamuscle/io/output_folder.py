@@ -4,6 +4,7 @@ staging folder beside it and moved in only once all of them exist."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import tempfile
 from collections.abc import Callable
@@ -39,3 +40,26 @@ def write_staged(out: Path, write: Callable[[Path], list[Path]]) -> list[Path]:
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return moved
+
+
+def write_study(
+    out: Path,
+    metrics: dict,
+    pages: Callable[[Path], list[Path]],
+    overwrite: bool,
+    holds: str,
+    marker: str = "study.json",
+) -> list[Path]:
+    """A study's folder: ``marker`` holding ``metrics`` as JSON (non-finite numbers
+    refused) beside the files ``pages(folder)`` writes, staged (`write_staged`); a folder
+    holding an earlier study (``marker``, described as ``holds``) is replaced only with
+    ``overwrite``. Returns the files written."""
+    out = Path(out)
+    check_replaceable(out, marker, overwrite, holds)
+
+    def write(folder: Path) -> list[Path]:
+        path = folder / marker
+        path.write_text(json.dumps(metrics, indent=2, allow_nan=False) + "\n", encoding="utf-8")
+        return [path, *pages(folder)]
+
+    return write_staged(out, write)

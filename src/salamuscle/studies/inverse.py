@@ -43,7 +43,6 @@ while it lengthens); side 0 is the left muscle, which bends the joint to positiv
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -56,7 +55,7 @@ from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.base.version import __version__
 from salamuscle.fitting.timing_objective import write_reference
-from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.io.output_folder import write_study
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
 from salamuscle.model.fibres import FAST_SPEED_RATIO, T_ACTIVATION_FAST, recruitment_kernel
 from salamuscle.model.joint import check_moment_arm, moment_arm, rescaled_w
@@ -817,14 +816,7 @@ def write_inverse_study(study: InverseStudy, out: Path, overwrite: bool = False)
     folder holding an earlier study is replaced only with ``overwrite``."""
     from salamuscle.report.inverse_page import write_inverse_page  # matplotlib, when asked
 
-    out = Path(out)
-    check_replaceable(out, MARKER, overwrite, "an inverse study")
-
-    def write(folder: Path) -> list[Path]:
-        path = folder / MARKER
-        path.write_text(
-            json.dumps(study.metrics(), indent=2, allow_nan=False) + "\n", encoding="utf-8"
-        )
+    def pages(folder: Path) -> list[Path]:
         base = study.baseline
         needed = write_reference(
             folder / NEEDED_TIMING,
@@ -833,6 +825,6 @@ def write_inverse_study(study: InverseStudy, out: Path, overwrite: bool = False)
             f"salamuscle study inverse: the onsets {base.label} needs (left muscles, cycles "
             "after the longest length), the reference format of fit --timing-reference",
         )
-        return [path, needed, *write_inverse_page(study, folder)]
+        return [needed, *write_inverse_page(study, folder)]
 
-    return write_staged(out, write)
+    return write_study(out, study.metrics(), pages, overwrite, "an inverse study", MARKER)

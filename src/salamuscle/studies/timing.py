@@ -15,7 +15,6 @@ muscle lengthens), positions in BL, wave speeds in BL per cycle, energy in J, po
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from salamuscle.base.version import __version__
 from salamuscle.fitting.campaign import Campaign, run_campaign
 from salamuscle.fitting.run import FitConfig
 from salamuscle.fitting.store import RunStore
-from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.io.output_folder import check_replaceable, write_study
 from salamuscle.swim import simulate_swim
 
 MARKER = "study.json"
@@ -367,17 +366,14 @@ def write_timing_study(study: TimingStudy, out: Path, overwrite: bool = False) -
     earlier study is only replaced with ``overwrite``. Returns the files written."""
     from salamuscle.report.timing_study_page import write_timing_study_page
 
-    out = Path(out)
-    check_replaceable(out, MARKER, overwrite, "a timing study")
-
-    def write(folder: Path) -> list[Path]:
-        path = folder / MARKER
-        path.write_text(
-            json.dumps(study.metrics(), indent=2, allow_nan=False) + "\n", encoding="utf-8"
-        )
-        return [path, *write_timing_study_page(study, folder)]
-
-    return write_staged(out, write)
+    return write_study(
+        out,
+        study.metrics(),
+        lambda folder: write_timing_study_page(study, folder),
+        overwrite,
+        "a timing study",
+        MARKER,
+    )
 
 
 @dataclass(frozen=True)
