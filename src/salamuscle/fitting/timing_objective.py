@@ -27,6 +27,7 @@ import numpy as np
 
 from salamuscle import analysis
 from salamuscle.base import validation
+from salamuscle.base.csvfile import read_numeric_csv
 from salamuscle.base.errors import InputError
 from salamuscle.reference import published_emg_timing
 
@@ -68,29 +69,9 @@ def published_reference() -> TimingReference:
 def read_reference(path: str | Path) -> TimingReference:
     """A reference CSV (module docstring); lines starting with ``#`` are comments."""
     path = Path(path)
-    try:
-        lines = [x for x in path.read_text(encoding="utf-8").splitlines() if not x.startswith("#")]
-    except OSError as exc:
-        raise InputError(f"cannot read the timing reference {path}: {exc.strerror}.") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file (UTF-8).") from None
-    rows = list(csv.DictReader(lines))
-    if not rows:
-        raise InputError(f"{path}: no rows under a header.")
-    missing = [c for c in COLUMNS if c not in rows[0]]
-    if missing:
-        raise InputError(f"{path}: no column {missing[0]!r} (needed: {', '.join(COLUMNS)}).")
-    values = {}
-    for column in COLUMNS:
-        cells = []
-        for number, row in enumerate(rows, start=2):
-            try:
-                cells.append(float(row[column]))
-            except (TypeError, ValueError):
-                raise InputError(
-                    f"{path}: row {number}, column {column!r} holds {row[column]!r}, not a number."
-                ) from None
-        values[column] = np.array(cells)
+    if not path.is_file():
+        raise InputError(f"cannot read the timing reference {path}: no such file.")
+    values = read_numeric_csv(path, COLUMNS)
     return TimingReference(values["position_bl"], values["onset_after_longest_cycles"], str(path))
 
 

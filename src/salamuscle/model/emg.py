@@ -18,7 +18,6 @@ muscles by each set's lag, u_applied(t) = u(t - time_lag), and records what it a
 
 from __future__ import annotations
 
-import csv
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -29,6 +28,7 @@ from numpy.typing import ArrayLike
 
 from salamuscle import reference
 from salamuscle.base import validation, vecmath
+from salamuscle.base.csvfile import csv_header, read_numeric_csv
 from salamuscle.base.errors import InputError
 from salamuscle.model.morphology import Robot
 
@@ -175,14 +175,14 @@ def wave_speed_phase_lag_profile(emg_wave_speed: float) -> BodyProfile:
 
 def phase_lag_profile_from_csv(path: str | Path) -> BodyProfile:
     """A user table of the phase lag along the body: columns ``position_bl``, ``lag_cycles``."""
-    columns = _read_numeric_csv(path, ("position_bl", "lag_cycles"))
+    columns = read_numeric_csv(path, ("position_bl", "lag_cycles"))
     return BodyProfile(columns["position_bl"], columns["lag_cycles"], f"phase lag from {path}")
 
 
 def duty_cycle_profile_from_csv(path: str | Path) -> BodyProfile:
     """A user table of the duty cycle along the body: columns ``position_bl``, ``duty_cycle``
     (fractions of a cycle, each strictly between 0 and 1)."""
-    columns = _read_numeric_csv(path, ("position_bl", "duty_cycle"))
+    columns = read_numeric_csv(path, ("position_bl", "duty_cycle"))
     validation.in_open(f"{path}: duty cycle", columns["duty_cycle"], 0.0, 1.0)
     return BodyProfile(columns["position_bl"], columns["duty_cycle"], f"duty cycle from {path}")
 
@@ -274,7 +274,7 @@ class RecordedEMG:
         With ``n_joints`` given, every one of its 2 n channels must be present; otherwise
         n is the largest j for which both channels exist, and none may be missing below it.
         """
-        header = _header(path)
+        header = csv_header(path)
         if n_joints is None:
             n_joints = 0
             while f"left_{n_joints + 1}" in header or f"right_{n_joints + 1}" in header:
@@ -282,7 +282,7 @@ class RecordedEMG:
             if n_joints == 0:
                 raise InputError(f"{path}: no EMG channel columns (left_1, right_1, ...).")
         channels = [f"{side}_{j}" for j in range(1, n_joints + 1) for side in ("left", "right")]
-        columns = _read_numeric_csv(path, ("time", *channels))
+        columns = read_numeric_csv(path, ("time", *channels))
         time = columns["time"]
         if time.size < 2 or np.any(np.diff(time) <= 0):
             raise InputError(f"{path}: column 'time' must increase strictly, over 2 rows or more.")
@@ -331,53 +331,3 @@ class RecordedEMG:
         return Stimulation(time, u)
 
 
-def _header(path: str | Path) -> list[str]:
-    try:
-        with open(path, newline="", encoding="utf-8") as f:
-            row = next(csv.reader(_data_lines(f)), None)
-    except OSError as exc:
-        raise InputError(f"cannot read {path}: {exc.strerror}.") from None
-    if row is None:
-        raise InputError(f"{path} is empty.")
-    return [c.strip() for c in row]
-
-
-def _data_lines(f):
-    return (line for line in f if not line.lstrip().startswith("#") and line.strip())
-
-
-def _read_numeric_csv(path: str | Path, required: tuple[str, ...]) -> dict[str, np.ndarray]:
-    """Columns ``required`` of a CSV as float arrays; '#' lines are comments."""
-    header = _header(path)
-    missing = [c for c in required if c not in header]
-    if missing:
-        raise InputError(f"{path} has no column {missing[0]!r} (found: {', '.join(header)}).")
-    index = {name: header.index(name) for name in required}
-    values: dict[str, list[float]] = {name: [] for name in required}
-    with open(path, newline="", encoding="utf-8") as f:
-        lines = _data_lines(f)
-        next(lines)
-        for row_number, row in enumerate(csv.reader(lines), start=2):
-            for name, i in index.items():
-                cell = row[i].strip() if i < len(row) else ""
-                if not cell:
-                    raise InputError(
-                        f"{path}: row {row_number}, column {name!r} is empty; "
-                        "every value must be a finite number."
-                    )
-                try:
-                    value = float(cell)
-                except ValueError:
-                    raise InputError(
-                        f"{path}: row {row_number}, column {name!r} holds {cell!r}, "
-                        "which is not a number."
-                    ) from None
-                if not math.isfinite(value):
-                    raise InputError(
-                        f"{path}: row {row_number}, column {name!r} is {cell!r}; "
-                        "every value must be a finite number."
-                    )
-                values[name].append(value)
-    if not values[required[0]]:
-        raise InputError(f"{path} has a header but no data rows.")
-    return {name: np.array(v) for name, v in values.items()}
