@@ -49,7 +49,7 @@ the fibre (a slack tendon and an idle fibre below its optimum). It is kept small
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
+from numba import njit, vectorize
 from numpy.typing import ArrayLike
 
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
@@ -248,6 +248,7 @@ def _passive_fibre_length(l_mtu, l_fibre_opt, l_slack, w):
 
 
 passive_fibre_length_kernel = njit(**_KERNEL)(_passive_fibre_length)
+_passive_fibre_length_ufunc = vectorize(cache=True)(_passive_fibre_length)
 
 
 def tendon_force(l_se: float, f_max: float, l_slack: float) -> float:
@@ -255,12 +256,20 @@ def tendon_force(l_se: float, f_max: float, l_slack: float) -> float:
     return _tendon_force(float(l_se), float(f_max), float(l_slack))[0]
 
 
-def passive_fibre_length(l_mtu: float, l_opt: float, ratio: float, w: float) -> float:
+def passive_fibre_length(l_mtu: ArrayLike, l_opt: ArrayLike, ratio: ArrayLike, w: float):
     """The fibre's length (m) in a passive unit held at ``l_mtu`` (m): the closed form of
     tendon against parallel element, for a unit of optimum ``l_opt`` (m), tendon ratio
-    ``ratio`` and force-length width ``w``."""
-    fibre, slack = _unit_lengths(float(l_opt), float(ratio))
-    return _passive_fibre_length(float(l_mtu), fibre, slack, float(w))
+    ``ratio`` and force-length width ``w``. Arrays broadcast."""
+    fibre, slack = _unit_lengths(np.asarray(l_opt, dtype=float), np.asarray(ratio, dtype=float))
+    return _passive_fibre_length_ufunc(np.asarray(l_mtu, dtype=float), fibre, slack, float(w))
+
+
+def tendon_length(force: ArrayLike, f_max: ArrayLike, l_slack: ArrayLike) -> np.ndarray:
+    """The length (m) at which a tendon of slack length ``l_slack`` (m) pulls ``force``
+    (N, >= 0): the inverse of F_se = F_max (eps / EPS_REF)^2, its slack length at zero.
+    Arrays broadcast."""
+    force = np.maximum(np.asarray(force, dtype=float), 0.0)
+    return np.asarray(l_slack) * (1.0 + EPS_REF * np.sqrt(force / np.asarray(f_max, dtype=float)))
 
 
 def tendon_energy(l_se: ArrayLike, f_max: ArrayLike, l_slack: ArrayLike) -> np.ndarray:

@@ -302,10 +302,10 @@ def _muscles(
     for j in range(n):
         tan_half = math.tan(0.5 * theta[j])
         l_left, l_right = muscle_lengths_kernel(tan_half, d[j], r[j])
-        v_left = length_rate_kernel(tan_half, r[j]) * theta_dot[j]
+        rate = length_rate_kernel(tan_half, r[j])
+        v_left = rate * theta_dot[j]
         lengths[j, 0], lengths[j, 1] = l_left, l_right
         velocity[j, 0], velocity[j, 1] = v_left, -v_left
-        rate = length_rate_kernel(tan_half, r[j])
         damping[j] = c_tissue[j]
         stiffness[j] = k_tissue[j]
         for s in range(2):

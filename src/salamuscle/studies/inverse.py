@@ -58,7 +58,13 @@ from salamuscle.fitting.timing_objective import write_reference
 from salamuscle.io.output_folder import write_study
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
 from salamuscle.model.fibres import FAST_SPEED_RATIO, T_ACTIVATION_FAST, recruitment_kernel
-from salamuscle.model.joint import check_moment_arm, moment_arm, rescaled_w
+from salamuscle.model.joint import (
+    check_moment_arm,
+    moment_arm,
+    muscle_lengths,
+    muscle_velocities,
+    rescaled_w,
+)
 from salamuscle.model.morphology import Robot
 from salamuscle.model.muscle import (
     B_ACTIVATION,
@@ -71,7 +77,7 @@ from salamuscle.model.muscle import (
 )
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.target import Target, target_for_robot
-from salamuscle.model.tendon import EPS_REF
+from salamuscle.model.tendon import passive_fibre_length, tendon_length
 from salamuscle.model.water import Water
 from salamuscle.simulate import default_step, simulate
 from salamuscle.studies.timing import PatternCheck, check_pattern
@@ -184,14 +190,12 @@ def joint_muscles(
     check_moment_arm(moment_arm_form)
     d = robot.segment_lengths[: robot.n_joints]
     r = params.r[0]
-    tan_half = np.tan(0.5 * angle)
-    v_left = 0.5 * r * (1.0 + tan_half * tan_half) * rate
     zero = np.zeros(robot.n_joints)
     k = zero if params.tissue_stiffness is None else params.tissue_stiffness[0]
     c = zero if params.tissue_damping is None else params.tissue_damping[0]
     return JointMuscles(
-        length=np.stack([d - r * tan_half, d + r * tan_half], axis=-1),
-        velocity=np.stack([v_left, -v_left], axis=-1),
+        length=np.stack(muscle_lengths(angle, d, r), axis=-1),
+        velocity=np.stack(muscle_velocities(angle, rate, r), axis=-1),
         arm=moment_arm(angle, r, moment_arm_form),
         tissue=-k * angle - c * rate,
     )
@@ -240,24 +244,20 @@ def static_optimisation(
     w = rescaled_w() if w is None else float(validation.positive("w", w))
     n = muscle_torque.shape[1]
     f_max, l_opt = params.f_max[0][:, None], params.l_opt[0][:, None]
-    ratio = np.zeros(n) if params.tendon_ratio is None else params.tendon_ratio[0]
-    fibre_opt = l_opt / (1.0 + ratio[:, None])
+    fibre_opt = params.fibre_optimum[0][:, None]
     slack = l_opt - fibre_opt
     unit = muscles.length
     present = unit > 0.0  # a unit bent to nothing is slack: no force (docs/model.md)
     # Unstimulated: tendon and parallel element balance (both quadratic), or the tendon
     # sits at its slack length and the fibre takes the rest.
-    lw, se = fibre_opt * w, slack * EPS_REF
-    idle = np.where(
-        unit <= fibre_opt + slack, unit - slack, (lw * (unit - slack) + se * fibre_opt) / (lw + se)
-    )
+    idle = passive_fibre_length(unit, l_opt, params.tendon_ratio[0][:, None], w)
     idle_force = np.where(present, passive_force(np.maximum(idle, 0.0), f_max, fibre_opt, w), 0.0)
     passive_torque = muscles.arm * (idle_force[..., LEFT] - idle_force[..., RIGHT])
     active_torque = muscle_torque - passive_torque
     pushing_left = active_torque >= 0.0
     agonist = np.stack([pushing_left, ~pushing_left], axis=-1)
     force = idle_force + agonist * (np.abs(active_torque) / muscles.arm)[..., None]
-    stretch = slack * (1.0 + EPS_REF * np.sqrt(force / np.maximum(f_max, 1e-300)))
+    stretch = tendon_length(force, np.maximum(f_max, 1e-300), slack)
     fibre = np.where(agonist, unit - stretch, idle)
     h = period / fibre.shape[0]
     fd_velocity = -(np.roll(fibre, -1, axis=0) - np.roll(fibre, 1, axis=0)) / (2.0 * h)
