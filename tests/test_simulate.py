@@ -162,3 +162,28 @@ def test_a_sampled_stimulation_must_cover_the_run():
     assert simulate(ROBOT, stimulation=short, duration=1.0, energy_model=None).ok.all()
     with pytest.raises(InputError, match="covers 0 to 1 s"):
         simulate(ROBOT, stimulation=short, duration=2.0)
+
+
+@pytest.mark.parametrize(
+    ("integrator", "extra"),
+    [
+        ("bdf2", {}),
+        ("euler", {}),
+        ("bdf2", {"tendon_ratio": np.full((4, 8), 0.5), "fast_fraction": np.full((4, 8), 0.4)}),
+    ],
+)
+def test_leaving_the_torques_unrecorded_changes_no_motion(integrator, extra):
+    # Recording reads the state and never writes it: the kinematics and the energy of a run
+    # whose records skip the force evaluation are those of the full record, bit for bit.
+    base = full_box(4, np.random.default_rng(7))
+    params = MuscleParameters(base.f_max, base.l_opt, base.r, base.time_lag, **extra)
+    kwargs = {"duration": 1.5, "record_muscles": False, "integrator": integrator}
+    full = simulate(ROBOT, params, **kwargs)
+    bare = simulate(ROBOT, params, record_torques=False, **kwargs)
+    assert bare.joint_torque.shape == (4, 0, full.joint_angles.shape[2])
+    assert full.joint_torque.shape[1] == full.time.size
+    for name in ("head_pose", "head_velocity", "joint_angles", "joint_velocities", "points"):
+        assert np.array_equal(getattr(full, name), getattr(bare, name)), name
+    assert np.array_equal(full.energy, bare.energy)
+    assert np.array_equal(full.step_oscillation, bare.step_oscillation)
+    assert "torque_1_nm" not in bare.table(0) and "torque_1_nm" in full.table(0)

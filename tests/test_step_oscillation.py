@@ -9,6 +9,7 @@ from fake import trajectory
 
 from salamuscle import analysis
 from salamuscle.engine import batch
+from salamuscle.engine.forces import JOINT_COLUMNS, JOINT_LIMIT
 from salamuscle.engine.lanes import (
     L_ZIG_LONGEST,
     LANE_ROWS,
@@ -100,11 +101,13 @@ def _watch(rates):
     zigzag steps it kept, in steps."""
     arena = new_arena(1)
     lane = np.zeros(LANE_ROWS * int(LANES))
+    joints = np.zeros((1, JOINT_COLUMNS))
+    joints[0, JOINT_LIMIT] = np.pi
     arena[at(1, ZIG_V) : at(1, ZIG_V) + LANES] = rates[0]
     arena[at(1, ZIG_D) : at(1, ZIG_D) + LANES] = 0.0
     for v in rates[1:]:
         arena[at(1, THETAD + START) : at(1, THETAD + START) + LANES] = v
-        batch._watch_oscillation(arena, lane, 1)
+        batch._watch(arena, lane, joints, 1, 2e-3)
     return lane[lane_at(L_ZIG_LONGEST)]
 
 

@@ -3,7 +3,13 @@
 import numpy as np
 from numba import njit
 
-from salamuscle.base.vecmath import exp_nonpositive, sin_cos, sin_cos_any
+from salamuscle.base.vecmath import (
+    exp_nonpositive,
+    log_positive,
+    power_unit,
+    sin_cos,
+    sin_cos_any,
+)
 
 
 @njit(cache=True)
@@ -44,3 +50,28 @@ def test_sin_and_cos_match_libm():
     # Reduced to [-pi, pi) first: the absolute error grows with |x| as the reduction's.
     assert np.max(np.abs(s - np.sin(anywhere))) < 2e-15 + 4e-16 * 1e4
     assert np.max(np.abs(c - np.cos(anywhere))) < 2e-15 + 4e-16 * 1e4
+
+
+@njit(cache=True)
+def _log_power(x, p):
+    out = np.empty((2, x.size))
+    for i in range(x.size):
+        out[0, i] = log_positive(x[i])
+        out[1, i] = power_unit(x[i], p)
+    return out
+
+
+def test_log_and_power_match_libm_over_the_unit_interval():
+    x = np.concatenate([np.geomspace(2.3e-308, 1.0, 200_001), np.linspace(0.0, 1.0, 100_001)[1:]])
+    got = _log_power(x, 0.6)[0]
+    assert np.max(np.abs(got - np.log(x)) / np.maximum(np.abs(np.log(x)), 1e-300)) < 5e-16
+    assert np.max(np.abs(got - np.log(x))[x > 1e-3]) < 9e-16
+    for p in (0.6, 1.5, 2.0):
+        got = _log_power(x, p)[1]
+        expected = x**p
+        kept = expected > 2e-28
+        bound = 4e-16 * (1.0 + p * np.abs(np.log(x[kept])))
+        assert np.all(np.abs(got[kept] - expected[kept]) / expected[kept] < bound)
+        assert np.all(got[~kept] < 2e-28)
+    edge = _log_power(np.array([0.0, 1.0]), 0.6)[1]
+    assert edge[0] == 0.0 and edge[1] == 1.0

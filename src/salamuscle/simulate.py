@@ -94,7 +94,8 @@ class Trajectory:
     (with a tendon, the length and velocity are the fibre's and the force the tendon's;
     `unit_length` is the whole unit's),
     zero time length when muscles were not recorded; ``joint_torque`` (P, T, n_joints_all)
-    N*m; ``energy`` (P, n_actuated, 2) J over the run. Over the whole run, at every step:
+    N*m, zero time length when neither torques nor muscles were recorded; ``energy``
+    (P, n_actuated, 2) J over the run. Over the whole run, at every step:
     ``stop_time`` (P, n_joints_all) s spent beyond the joint's mechanical stop and
     ``angle_range`` (P, n_joints_all, 2) the smallest and largest joint angle (rad), both
     NaN for a set that did not stay finite. ``ok`` (P,) False where a set's state stopped
@@ -214,8 +215,9 @@ class Trajectory:
     def table(self, set_index: int = 0):
         """Set ``set_index``'s recorded time series as a `pandas.DataFrame`, one row per
         instant: ``time_s``, the head's pose, every joint angle, and per muscle its
-        stimulation, activation, force and length and per joint its torque where muscles
-        were recorded (the columns of a swim's ``timeseries.csv``, docs/formats.md)."""
+        stimulation, activation, force and length where muscles were recorded, and per
+        joint its torque where torques were (the columns of a swim's ``timeseries.csv``,
+        docs/formats.md)."""
         import pandas as pd
 
         p = int(selected_sets(set_index, self.n_sets)[0])
@@ -237,8 +239,9 @@ class Trajectory:
                 for j in range(self.n_actuated):
                     for side, label in ((0, "left"), (1, "right")):
                         columns[f"{name}_{label}_{j + 1}{unit}"] = array[p, :, j, side]
-        for j in range(self.n_actuated):
-            columns[f"torque_{j + 1}_nm"] = self.joint_torque[p, :, j]
+        if self.joint_torque.shape[1] == self.time.size:
+            for j in range(self.n_actuated):
+                columns[f"torque_{j + 1}_nm"] = self.joint_torque[p, :, j]
         return pd.DataFrame(columns)
 
 
@@ -337,6 +340,7 @@ def simulate(
     initial_activation: float = 0.0,
     record_interval: float = DEFAULT_RECORD_INTERVAL,
     record_muscles: bool = True,
+    record_torques: bool = True,
     w: float | None = None,
     velocity: str = "analytic",
     activation: str = "exact",
@@ -380,6 +384,10 @@ def simulate(
     ``moment_arm``: ``"thesis"`` (the muscles' forces act through r/2, thesis eq. 3.2) or
     ``"consistent"`` (r/2 sec^2(theta/2), so that muscle power equals joint power;
     `salamuscle.model.joint.moment_arm`).
+    Every ``record_interval`` s the state is recorded, with the muscles' quantities where
+    ``record_muscles`` and the joint torques where ``record_torques`` (or the muscles are
+    recorded). Without either, BDF2 skips the force evaluation each record otherwise makes
+    at the recorded state, for callers that score kinematics only, as fits do.
     """
     if mode not in MODES:
         raise InputError(f"mode must be one of {', '.join(MODES)}, got {mode!r}.")
@@ -494,7 +502,7 @@ def simulate(
         tendons=bool(tendons),
         types=bool(types),
     )
-    out = call.run(q0, v0, a0, torque_in, n_steps, record_every, record_muscles)
+    out = call.run(q0, v0, a0, torque_in, n_steps, record_every, record_muscles, record_torques)
     # A set that blew up went on from rest and may have blown up again: its extremes mean
     # nothing.
     out["stop_time"][~out["ok"]] = np.nan
@@ -570,12 +578,14 @@ class EngineCall:
         n_steps: int,
         record_every: int,
         record_muscles: bool,
+        record_torques: bool = True,
     ) -> dict[str, np.ndarray]:
         """The engine's records of ``n_steps`` steps from the state (``q0``, ``v0``, ``a0``)
         with the torque mode's motors ``torque_in`` (P, n_actuated, 4: command, next
         command, its switch time, applied torque; the command and the applied torque are
         updated in place to their values at the end): every ``record_every`` steps and the
-        last, by name (``time`` in s from the start)."""
+        last, by name (``time`` in s from the start). The muscles' records, and without
+        ``record_torques`` the torques', have zero time length."""
         n_sets, na = self.muscles.shape[:2]
         nj = self.joints.shape[0]
         recorded_steps = np.arange(0, n_steps + 1, record_every)
@@ -583,6 +593,7 @@ class EngineCall:
             recorded_steps = np.append(recorded_steps, n_steps)
         n_rec = recorded_steps.size
         tm = n_rec if record_muscles else 0
+        tt = n_rec if record_torques or record_muscles else 0
         out = {
             "time": recorded_steps * self.fset[batch.F_DT],
             "base": np.zeros((n_sets, n_rec, 3)),
@@ -595,7 +606,7 @@ class EngineCall:
             "len": np.zeros((n_sets, tm, na, 2)),
             "vel": np.zeros((n_sets, tm, na, 2)),
             "force": np.zeros((n_sets, tm, na, 2)),
-            "torque": np.zeros((n_sets, n_rec, nj)),
+            "torque": np.zeros((n_sets, tt, nj)),
             "erate": np.zeros((n_sets, tm, na, 2)),
             "energy": np.zeros((n_sets, na, 2)),
             "stop_time": np.zeros((n_sets, nj)),

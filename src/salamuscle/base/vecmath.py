@@ -181,3 +181,57 @@ def sin_cos_any(x):
     """sin x and cos x for any x, reduced to [-pi, pi) first: absolute error below
     2e-15 + 4e-16 |x|."""
     return sin_cos(x - TWO_PI * np.floor(x / TWO_PI + 0.5))
+
+
+# Powers of two that bring any positive double into [1/2, 1] in ten halvings of the gap.
+_UNIT_SCALES = tuple(2.0**k for k in (512, 256, 128, 64, 32, 16, 8, 4, 2, 1))
+_UNIT_STEPS = (512, 256, 128, 64, 32, 16, 8, 4, 2, 1)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def log_positive(x):
+    """ln x for normal 2.2e-308 <= x <= 1, to 5e-16 relative (9e-16 absolute above 1e-3).
+
+    x = 2^-m z with z in [1/sqrt(2), sqrt(2)), m found by ten compare-and-scale steps (no
+    bit access, so that it vectorises); ln z = 2 atanh((z - 1)/(z + 1)), whose series in
+    s = (z - 1)/(z + 1), |s| <= 0.172, is cut after s^19.
+    """
+    m = 0.0
+    for k in range(10):
+        small = x < 1.0 / _UNIT_SCALES[k]
+        x = x * _UNIT_SCALES[k] if small else x
+        m = m + _UNIT_STEPS[k] if small else m
+    low = x < SQRT_2 / 2.0
+    x = 2.0 * x if low else x
+    m = m + 1.0 if low else m
+    s = (x - 1.0) / (x + 1.0)
+    s2 = s * s
+    series = 1.0 + s2 * (
+        1.0 / 3.0
+        + s2
+        * (
+            1.0 / 5.0
+            + s2
+            * (
+                1.0 / 7.0
+                + s2
+                * (
+                    1.0 / 9.0
+                    + s2
+                    * (
+                        1.0 / 11.0
+                        + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0 + s2 * (1.0 / 17.0 + s2 / 19.0)))
+                    )
+                )
+            )
+        )
+    )
+    return 2.0 * s * series - m * LN_2
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def power_unit(x, p):
+    """x^p for 0 <= x <= 1 and p > 0, as exp(p ln x): relative error below
+    (1 + p |ln x|) 4e-16; 0 where x^p < 2e-28 (`exp_nonpositive`) and at x = 0."""
+    value = exp_nonpositive(p * log_positive(x if x > 0.0 else 1.0))
+    return value if x > 0.0 else 0.0

@@ -115,6 +115,8 @@ from salamuscle.engine.lanes import (
     VB,
     VB_EVAL,
     VELOCITY,
+    W_COS,
+    W_SIN,
     WAVE_AMP,
     WAVE_PHASE,
     ZIG_D,
@@ -233,15 +235,16 @@ def _copy_rows(arena, first, stop, src, dst, count):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
-def _copy_state(arena, nj, src, dst):
-    """The head's pose and velocity, the joint angles and rates and the fibres' lengths and
-    velocities of slot ``src`` into slot ``dst``."""
+def _copy_state(arena, nj, src, dst, tendons):
+    """The head's pose and velocity, the joint angles and rates and, with ``tendons``, the
+    fibres' lengths and velocities of slot ``src`` into slot ``dst``."""
     _copy_rows(arena, 0, 1, BASE + 3 * src, BASE + 3 * dst, 3)
     _copy_rows(arena, 0, 1, VB + 3 * src, VB + 3 * dst, 3)
     _copy_rows(arena, 1, nj + 1, THETA + src, THETA + dst, 1)
     _copy_rows(arena, 1, nj + 1, THETAD + src, THETAD + dst, 1)
-    _copy_rows(arena, 1, nj + 1, FIBRE + 2 * src, FIBRE + 2 * dst, 2)
-    _copy_rows(arena, 1, nj + 1, FIBRE_V + 2 * src, FIBRE_V + 2 * dst, 2)
+    if tendons:
+        _copy_rows(arena, 1, nj + 1, FIBRE + 2 * src, FIBRE + 2 * dst, 2)
+        _copy_rows(arena, 1, nj + 1, FIBRE_V + 2 * src, FIBRE_V + 2 * dst, 2)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -451,7 +454,7 @@ def _extrapolate_rows(arena, lane, first, stop, half, full, dst):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types):
+def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, tendons, types):
     """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
     stopped being finite are marked and restarted from rest."""
     if integrator == INTEGRATOR_BDF2:
@@ -469,7 +472,7 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types):
                 rough = gap > BDF2_TOLERANCE * (1.0 + abs(thd_new))
                 restart = rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0
                 lane[lane_at(L_SMOOTH) + b] = 0.0 if restart else lane[lane_at(L_SMOOTH) + b]
-        _copy_state(arena, nj, START, PREV)
+        _copy_state(arena, nj, START, PREV, tendons)
     if integrator == INTEGRATOR_EXTRAPOLATED:
         # Where the two solutions disagree by far more than a smooth step allows (a muscle
         # crossing the kink of its force-velocity curve, a stop engaging), extrapolating
@@ -495,7 +498,7 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types):
         if types:
             _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
     else:
-        _copy_state(arena, nj, NEW, START)
+        _copy_state(arena, nj, NEW, START, tendons)
         _copy_rows(arena, 1, na + 1, ACT + 2 * NEW, ACT + 2 * START, 2)
         if types:
             _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * NEW, ACT_FAST + 2 * START, 2)
@@ -528,9 +531,22 @@ def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _watch_limits(arena, joints, nj, dt):
-    """Add the step to every joint's time beyond its stop (`STOP_TIME`) where the new state
-    (slot START) is beyond it, and widen the joint's range (`THETA_MIN`, `THETA_MAX`)."""
+def _watch(arena, lane, joints, nj, dt):
+    """The run's watches over the new state (slot START), in one pass over the joints.
+
+    Limits: add the step to every joint's time beyond its stop (`STOP_TIME`) where it is
+    beyond it, and widen the joint's range (`THETA_MIN`, `THETA_MAX`).
+
+    Step-rate oscillation: count the steps in which some joint's rate zigzags at the step
+    rate: its change over the step reverses the last one's and the second difference
+    exceeds `BDF2_TOLERANCE` (1 + |rate|), the restart guard's measure; keep each lane's
+    longest run of such steps (`L_ZIG_LONGEST`). A crossing of the force-velocity kink or a
+    stop engaging zigzags for a few steps; a run that lasts
+    (`salamuscle.simulate.RINGING_TIME`) is an oscillation of the integrator, not of the
+    body."""
+    for b in range(LANES):
+        lane[lane_at(L_ZIG_RUN) + b] += 1.0
+        lane[lane_at(L_ZIGGED) + b] = 0.0
     for i in range(1, nj + 1):
         limit = joints[i - 1, JOINT_LIMIT]
         for b in range(LANES):
@@ -540,21 +556,6 @@ def _watch_limits(arena, joints, nj, dt):
             high = arena[at(i, THETA_MAX) + b]
             arena[at(i, THETA_MIN) + b] = th if th < low else low
             arena[at(i, THETA_MAX) + b] = th if th > high else high
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _watch_oscillation(arena, lane, nj):
-    """Count the steps in which some joint's rate zigzags at the step rate: its change over
-    the step reverses the last one's and the second difference exceeds `BDF2_TOLERANCE`
-    (1 + |rate|), the restart guard's measure; keep each lane's longest run of such steps
-    (`L_ZIG_LONGEST`). A crossing of the force-velocity kink or a stop engaging zigzags for
-    a few steps; a run that lasts (`salamuscle.simulate.RINGING_TIME`) is an oscillation of
-    the integrator, not of the body."""
-    for b in range(LANES):
-        lane[lane_at(L_ZIG_RUN) + b] += 1.0
-        lane[lane_at(L_ZIGGED) + b] = 0.0
-    for i in range(1, nj + 1):
-        for b in range(LANES):
             v_new = arena[at(i, THETAD + START) + b]
             change = v_new - arena[at(i, ZIG_V) + b]
             last = arena[at(i, ZIG_D) + b]
@@ -573,7 +574,7 @@ def _watch_oscillation(arena, lane, nj):
 def _points(links, arena, lane):
     """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
     every joint and the tail tip in slot START: the links' headings come from composing
-    the joint rotations."""
+    the joint rotations (`W_COS`, `W_SIN`), which must be those of slot START."""
     for b in range(LANES):
         s, c = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
         lane[lane_at(L_HEAD_COS) + b] = c
@@ -586,7 +587,8 @@ def _points(links, arena, lane):
             c = lane[lane_at(L_HEAD_COS) + b]
             s = lane[lane_at(L_HEAD_SIN) + b]
             if i > 0:  # heading_i = heading_{i-1} - theta_{i-1}
-                st, ct = sin_cos(arena[at(i, THETA + START) + b])
+                ct = arena[at(i, W_COS) + b]
+                st = -arena[at(i, W_SIN) + b]
                 c, s = c * ct + s * st, s * ct - c * st
                 lane[lane_at(L_HEAD_COS) + b] = c
                 lane[lane_at(L_HEAD_SIN) + b] = s
@@ -633,7 +635,9 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs, types):
         for j in range(nj):
             out_theta[p, rec, j] = arena[at(j + 1, THETA + START) + b]
             out_thetad[p, rec, j] = arena[at(j + 1, THETAD + START) + b]
-            out_torque[p, rec, j] = arena[at(j + 1, TAU_PHYS) + b]
+        if out_torque.shape[1] > 0:
+            for j in range(nj):
+                out_torque[p, rec, j] = arena[at(j + 1, TAU_PHYS) + b]
         if out_act.shape[1] > 0:
             for j in range(out_act.shape[2]):
                 for s in range(2):
@@ -710,7 +714,7 @@ def _load_block(
         lane[lane_at(L_ZIG_RUN) + b] = 0.0
         lane[lane_at(L_ZIG_LONGEST) + b] = 0.0
     # A restart blends in the previous state with weight zero: it must be finite.
-    _copy_state(arena, nj, START, PREV)
+    _copy_state(arena, nj, START, PREV, True)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -804,7 +808,7 @@ def rollout(
     beyond its stop (s) and ``out_angle_range`` (P, n_joints, 2) its smallest and largest
     angle (rad). ``out_ok[p]`` is False when particle p's state stopped being finite (its
     later records are NaN); ``out_step_oscillation[p]`` is its longest run of steps in which
-    a joint rate zigzagged at the step rate (s, `_watch_oscillation`).
+    a joint rate zigzagged at the step rate (s, `_watch`).
 
     ``tendons`` (muscle-tendon units, `salamuscle.model.tendon`) and ``types`` (slow and
     fast fibres, `salamuscle.model.fibres`) are meant as compile-time constants: call the
@@ -831,6 +835,10 @@ def rollout(
     two_pi_f = 2.0 * math.pi * fset[F_WAVE_FREQUENCY]
     slow_fraction = fset[F_SLOW_FRACTION]
     n_rec = out_base.shape[1]
+    muscle_records = out_act.shape[1] > 0
+    # A BDF2 record evaluates the forces at y_k for the records only; without torque or
+    # muscle records it is skipped, unless finite-difference velocities need its lengths.
+    forces_recorded = out_torque.shape[1] > 0 or muscle_records or velocity_fd
     stimulation = (
         stim_bursts,
         onsets,
@@ -899,35 +907,40 @@ def rollout(
                 # are those of y_k itself (the prescribed torque stays the predicted one's).
                 if recording:
                     _evaluated_state(arena, nj, na, START, False, two_pi_f, k * dt)
-                    if tendons:
-                        _fibres_evaluated(arena, na, START, START)
-                    _copy_rows(arena, 1, na + 1, ACT + 2 * START, ACT_EVAL, 2)
-                    if types:
-                        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * START, ACT_FAST_EVAL, 2)
-                    if mode == MODE_MUSCLE:  # the stimulation recorded is that at t_k
-                        stimulate(arena, lane, na, stimulation, k * dt)
-                    _forces(
-                        mode,
-                        joints,
-                        gains,
-                        na,
-                        arena,
-                        lane,
-                        w,
-                        v_rel,
-                        two_pi_f,
-                        k * dt,
-                        False,
-                        energy_model,
-                        slow_fraction,
-                        clamp,
-                        0.0,
-                        consistent,
-                        tendons,
-                        types,
-                    )
-                    if prescribed_mode:
-                        _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
+                    if forces_recorded:
+                        if tendons:
+                            _fibres_evaluated(arena, na, START, START)
+                        _copy_rows(arena, 1, na + 1, ACT + 2 * START, ACT_EVAL, 2)
+                        if types:
+                            _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * START, ACT_FAST_EVAL, 2)
+                        # The stimulation recorded is that at t_k; it and the energy rates
+                        # reach only the muscles' records.
+                        if mode == MODE_MUSCLE and muscle_records:
+                            stimulate(arena, lane, na, stimulation, k * dt)
+                        _forces(
+                            mode,
+                            joints,
+                            gains,
+                            na,
+                            arena,
+                            lane,
+                            w,
+                            v_rel,
+                            two_pi_f,
+                            k * dt,
+                            False,
+                            energy_model if muscle_records else -1,
+                            slow_fraction,
+                            clamp,
+                            0.0,
+                            consistent,
+                            tendons,
+                            types,
+                        )
+                        if prescribed_mode:
+                            _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
+                    else:  # the points need the rotations at y_k
+                        joint_rotations(arena, nj)
                     _record(p_first, n_particles, rec, links, arena, lane, outputs, types)
                     rec += 1
                 if k == n_steps:
@@ -1010,9 +1023,8 @@ def rollout(
                     _update_fibres(arena, lane, joints, na, dst, w, v_rel, types)
             if k == n_steps:
                 break
-            _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, types)
-            _watch_limits(arena, joints, nj, dt)
-            _watch_oscillation(arena, lane, nj)
+            _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, tendons, types)
+            _watch(arena, lane, joints, nj, dt)
         for b in range(BLOCK):
             p = p_first + b
             if p >= n_particles:

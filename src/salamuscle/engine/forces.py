@@ -62,7 +62,12 @@ from salamuscle.engine.lanes import (
     lane_at,
 )
 from salamuscle.model.emg import half_sine_burst_kernel
-from salamuscle.model.energy import metabolic_rate_kernel
+from salamuscle.model.energy import (
+    BHARGAVA_2004,
+    UMBERGER_2003,
+    UMBERGER_2010,
+    metabolic_rate_kernel,
+)
 from salamuscle.model.fibres import (
     FAST_SPEED_RATIO,
     T_ACTIVATION_FAST,
@@ -413,6 +418,26 @@ def energy_rates(model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, 
     `ENERGY` += rate * ``energy_h``. With fibre ``types`` the model sees the muscle's own
     slow share, its fast fibres' v_max and their force-weighted activation, instead of the
     one population's ``slow_fraction`` and ``v_rel``."""
+    # One loop per model, each with its model a constant: a loop whose lanes may take any
+    # model's branch computes them all (its vector body cannot branch).
+    if model == UMBERGER_2003:
+        _energy_rates_of(
+            UMBERGER_2003, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+        )
+    elif model == UMBERGER_2010:
+        _energy_rates_of(
+            UMBERGER_2010, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+        )
+    else:
+        _energy_rates_of(
+            BHARGAVA_2004, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+        )
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _energy_rates_of(
+    model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+):
     v_fast = FAST_SPEED_RATIO * v_rel if types else v_rel
     for j in range(n_muscle_joints):
         r_ = j + 1

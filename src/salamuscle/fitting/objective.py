@@ -131,6 +131,7 @@ class Objective:
             "integrator": self.integrator,
             "water": self.water,
             "record_muscles": False,
+            "record_torques": False,
             "w": self.w,
             "moment_arm": self.moment_arm,
             "motor_armature": self.motor_armature,

@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
+from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, power_unit, sin_cos
 from salamuscle.model.muscle import V_MAX_PER_L_OPT, W_ANIMAL, force_length_kernel
 
 SPECIFIC_TENSION = 0.25e6  # N/m^2
@@ -47,25 +48,27 @@ MODELS = {
 }
 
 
-@njit(cache=True)
+# The kernels are inlined into the engine's loops over SIMD lanes: no libm calls (`pow`,
+# `sin`, `min`), so that those loops vectorise (`salamuscle.base.vecmath`).
+_KERNEL = {"cache": True, "fastmath": FASTMATH, "error_model": ERROR_MODEL, "inline": "always"}
+
+
+@njit(**_KERNEL)
 def muscle_mass_kernel(f_max, l_opt):
     """Muscle mass (kg) from its maximal force (N) and optimal length (m)."""
     return f_max / SPECIFIC_TENSION * MUSCLE_DENSITY * l_opt
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def _bhargava_length_factor(l_norm):
     # Piecewise-linear maintenance-heat dependence on l/l_opt (Bhargava 2004, fig. 2).
-    if l_norm <= 0.5:
-        return 0.5
-    if l_norm <= 1.0:
-        return 0.5 + (l_norm - 0.5)
-    if l_norm <= 1.5:
-        return 1.0 - 2.0 * (l_norm - 1.0)
-    return 0.0
+    rising = 0.5 + (l_norm - 0.5)
+    falling = 1.0 - 2.0 * (l_norm - 1.0)
+    above = falling if l_norm <= 1.5 else 0.0
+    return 0.5 if l_norm <= 0.5 else (rising if l_norm <= 1.0 else above)
 
 
-@njit(cache=True)
+@njit(**_KERNEL)
 def metabolic_rate_kernel(
     model, u, a, l, v, f_ce, f_total, f_max, l_opt, w, v_max_per_l_opt, slow_fraction, clamp
 ):
@@ -75,8 +78,9 @@ def metabolic_rate_kernel(
     if model == UMBERGER_2010 and v < 0.0:
         work = 0.0
     if model == BHARGAVA_2004:
-        u_slow = slow_fraction * math.sin(0.5 * math.pi * u)
-        u_fast = (1.0 - slow_fraction) * (1.0 - math.cos(0.5 * math.pi * u))
+        sin_u, cos_u = sin_cos(0.5 * math.pi * u)
+        u_slow = slow_fraction * sin_u
+        u_fast = (1.0 - slow_fraction) * (1.0 - cos_u)
         activation_heat = mass * (40.0 * u_slow + 133.0 * u_fast)
         maintenance = mass * _bhargava_length_factor(l / l_opt) * (74.0 * u_slow + 111.0 * u_fast)
         heat_am = activation_heat + maintenance
@@ -89,14 +93,16 @@ def metabolic_rate_kernel(
         stretched = l > l_opt
         if stretched:
             h_am = 0.4 * h_am + 0.6 * h_am * f_iso
-        heat_am = mass * AEROBIC_FACTOR * excitation**0.6 * h_am
+        heat_am = mass * AEROBIC_FACTOR * power_unit(excitation, 0.6) * h_am
         v_norm = v / l_opt  # l_opt/s, shortening positive
         v_max_fast = v_max_per_l_opt
         alpha_slow = 100.0 / (v_max_fast / 2.5)
         alpha_fast = 153.0 / v_max_fast
         if v_norm >= 0.0:
-            slow_heat = min(alpha_slow * v_norm, 100.0)
-            rate = excitation**2 * (slow_heat * slow_fraction + alpha_fast * v_norm * fast)
+            slow_heat = alpha_slow * v_norm
+            slow_heat = slow_heat if slow_heat < 100.0 else 100.0
+            heat_rate = slow_heat * slow_fraction + alpha_fast * v_norm * fast
+            rate = excitation * excitation * heat_rate
         else:
             alpha_lengthening = (4.0 if model == UMBERGER_2003 else 0.3) * alpha_slow
             rate = excitation * alpha_lengthening * -v_norm
@@ -106,7 +112,8 @@ def metabolic_rate_kernel(
     total = heat_am + heat_sl + work
     if clamp and total < 0.0:
         heat_sl -= total
-    heat = max(heat_am + heat_sl, HEAT_FLOOR * mass)
+    heat = heat_am + heat_sl
+    heat = heat if heat > HEAT_FLOOR * mass else HEAT_FLOOR * mass
     heat_sl = heat - heat_am
     return heat_am, heat_sl, work, heat + work
 
