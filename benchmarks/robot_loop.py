@@ -1,7 +1,8 @@
 """The robot head's loop on this machine: the compute of one cycle for 8 joints (muscle
 mode: stimulation, activation, muscle forces, torques, energy rates; the implicit law, the
 explicit one, two fibre types, and muscle-tendon units) against the same
-computation through the public numpy functions (the reference, same run), and the jitter
+computation through the public numpy functions (the reference, same run), one module's
+loop in the modules architecture, and the jitter
 of the real-time loop against the robot emulated in a thread.
 
     python benchmarks/robot_loop.py [--cycles 20000] [--seconds 5] [--period 0.01]
@@ -21,6 +22,7 @@ from salamuscle.model.parameters import MuscleParameters
 from salamuscle.robot.controller import LoopSettings
 from salamuscle.robot.cyclelog import timing
 from salamuscle.robot.drive import Drive
+from salamuscle.robot.firmware import ModuleFirmware
 from salamuscle.robot.session import emulate, robot_test_stimulation
 
 
@@ -45,6 +47,26 @@ def drive_cycle_us(
         start = time.perf_counter()
         for k in range(cycles):
             drive.step(k * 0.002, 0.002, theta, theta_dot)
+        best = min(best, (time.perf_counter() - start) / cycles)
+    return best * 1e6
+
+
+def module_tick_us(cycles: int) -> float:
+    """One loop of one module's firmware (the modules architecture, `salamuscle.robot.firmware`):
+    its stimulation from the broadcast phase, its two muscles and the implicit law, in this
+    Python reference; a module at 1 kHz has 1000 us."""
+    robot = morphology.preset("salamander")
+    drive = Drive(robot, "muscle", MuscleParameters.uniform(8), robot_test_stimulation(robot))
+    module = ModuleFirmware(drive, 3)
+    module.on_broadcast(0.0, 0.0)
+    module.tick(0.0, 0.0)
+    best = math.inf
+    for _ in range(5):
+        start = time.perf_counter()
+        for k in range(cycles):
+            module.tick(k * 1e-3, 0.1 * math.sin(k * 6.283e-3))
+            if k % 8 == 0:
+                module.on_broadcast(k * 1e-3, k * 1e-3 * 0.5)
         best = min(best, (time.perf_counter() - start) / cycles)
     return best * 1e6
 
@@ -93,11 +115,13 @@ def main() -> None:
     typed = drive_cycle_us(args.cycles, fast_fraction=0.3)
     units = drive_cycle_us(args.cycles, tendon_ratio=0.3)
     reference = numpy_cycle_us(max(1, args.cycles // 10))
+    tick = module_tick_us(args.cycles)
     print(
         f"compute per cycle, 8 joints: {ours:.1f} us (numpy reference {reference:.1f} us, "
         f"ratio {reference / ours:.1f}); the explicit law {explicit:.1f} us; two fibre types "
         f"(fast share 0.3) {typed:.1f} us; tendons (ratio 0.3) {units:.1f} us"
     )
+    print(f"one module's loop (the modules architecture, Python reference): {tick:.1f} us")
     t, p99 = realtime_jitter(args.seconds, args.period)
     print(
         f"real-time loop, {args.period * 1e3:g} ms period, {t.cycles} cycles against the "
@@ -108,7 +132,8 @@ def main() -> None:
         f"{p99 * 1e3:.3f} ms, overruns {t.overruns}"
     )
     print(
-        f"jitter_ms={t.jitter_s * 1e3:.4f} compute_us={ours:.2f} numpy_ratio={reference / ours:.2f}"
+        f"jitter_ms={t.jitter_s * 1e3:.4f} compute_us={ours:.2f} "
+        f"numpy_ratio={reference / ours:.2f} module_tick_us={tick:.2f}"
     )
 
 

@@ -60,12 +60,12 @@ def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
         drive.activation = np.full((n, 2), 0.5)
         return drive.step(0.0, 1e-9, th, w).torque
 
-    from salamuscle.robot.drive import _muscles
+    from salamuscle.robot.drive import muscle_cycle
 
     def slopes(w):
         p = fitted
         drive.activation = np.full((n, 2), 0.5)
-        *_, damping, stiffness = _muscles(
+        *_, damping, stiffness = muscle_cycle(
             drive.activation, np.zeros((n, 2)), np.full((n, 2), np.nan), np.zeros(n), False,
             np.zeros(n), np.zeros((n, 2)), 1e-9,
             False, theta, w, ROBOT.segment_lengths,

@@ -11,7 +11,7 @@ from salamuscle.studies.robot import Plan, write_studies
 @pytest.mark.slow
 def test_a_small_study_writes_its_report(tmp_path):
     out = tmp_path / "study"
-    page = write_studies(out, Plan((0.01, 0.03), (0.5,), 3.0, 4.0))
+    page = write_studies(out, Plan((0.01, 0.03), (0.5,), 3.0, 4.0, (0.008, 0.05), 4.0))
     data = json.loads((out / "study.json").read_text())
     assert [r["within_20_percent"] for r in data["ladder"]] == [True] * 4
     sweep = {(r["period_ms"], r["activation"], r["law"]): r for r in data["stability"]}
@@ -26,7 +26,14 @@ def test_a_small_study_writes_its_report(tmp_path):
     assert "3 modules (joints 2, 4, 6)" in faults["modules 2, 4, 6 die at 3 s"]["stop_reason"]
     assert faults["no pause between torque frames, a fast head"]["dropped_frames"] > 0
     assert faults["20 % of replies lost"]["cycles_missing_answers"] > 0
+    runs = {(r["architecture"], r["period_ms"]): r for r in data["architectures"]["runs"]}
+    assert runs[("modules", 8.0)]["error_ratio"] < 1.25  # issue 23's goal, at the default
+    assert runs[("modules", 50.0)]["error"] < runs[("head", 50.0)]["error"]
+    module_faults = {r["fault"]: r for r in data["architectures"]["faults"]}
+    assert module_faults["20 % of broadcasts lost"]["error_ratio"] < 1.25
+    assert module_faults["90 % of broadcasts lost"]["silent_module_ticks"] > 0
+    assert module_faults["module 4 dies at 3 s"]["stop_reason"] is None
     html = page.read_text()
-    assert html.count("data:image/png") == 3
+    assert html.count("data:image/png") == 4
     with pytest.raises(InputError, match="already holds a robot study"):
         write_studies(out, Plan((0.01,), (0.5,), 3.0, 4.0))

@@ -70,6 +70,13 @@ HeadLawOption = Annotated[
         "docs/robot.md) or explicit (the thesis', unstable once c T / I exceeds 2)."
     ),
 ]
+ArchitectureOption = Annotated[
+    str,
+    typer.Option(
+        help="head (the head computes the muscles, sends torques) or modules (it sends the "
+        "stimulation phase; each module computes its own muscles, docs/robot.md)."
+    ),
+]
 TorqueLimitOption = Annotated[float, typer.Option(help="Torque clamp of every joint (N*m).")]
 GuardOption = Annotated[float, typer.Option(help="Joint-angle guard (rad).")]
 FilterOption = Annotated[
@@ -143,7 +150,9 @@ def _drive(
     )
 
 
-def _loop(period, duration, read, read_speed_torque, ack, torque_limit, guard, velocity_filter):
+def _loop(
+    period, duration, read, read_speed_torque, ack, torque_limit, guard, velocity_filter, where
+):
     from salamuscle.robot.controller import LoopSettings
     from salamuscle.robot.safety import SafetySettings
 
@@ -155,6 +164,7 @@ def _loop(period, duration, read, read_speed_torque, ack, torque_limit, guard, v
         ack=ack,
         velocity_filter_s=velocity_filter,
         safety=SafetySettings(torque_limit=torque_limit, angle_guard=guard),
+        architecture=where,
     )
 
 
@@ -251,6 +261,7 @@ def robot_run(
     ack: AckOption = False,
     activation: ActivationOption = "exact",
     head_law: HeadLawOption = "implicit",
+    architecture: ArchitectureOption = "head",
     torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
@@ -265,7 +276,15 @@ def robot_run(
     bus = _config(config, interface, channel, bitrate, dbc)
     drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded, head_law)
     loop = _loop(
-        period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
+        period,
+        duration,
+        read,
+        read_speed_torque,
+        ack,
+        torque_limit,
+        angle_guard,
+        velocity_filter,
+        architecture,
     )
     if log is not None and log.suffix not in (".parquet", ".csv"):
         raise InputError(f"--log takes a .parquet or .csv file, got {log.name!r}.")
@@ -299,6 +318,7 @@ def robot_emulate(
     ack: AckOption = False,
     activation: ActivationOption = "exact",
     head_law: HeadLawOption = "implicit",
+    architecture: ArchitectureOption = "head",
     torque_limit: TorqueLimitOption = defaults.TORQUE_LIMIT_NM,
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
@@ -313,6 +333,9 @@ def robot_emulate(
         float | None, typer.Option(help="Motor rotor inertia through the gearbox (kg*m^2).")
     ] = None,
     lost_replies: Annotated[float, typer.Option(help="Probability a reply is lost.")] = 0.0,
+    lost_broadcasts: Annotated[
+        float, typer.Option(help="Probability a module misses a stimulation broadcast.")
+    ] = 0.0,
     late_replies: Annotated[float, typer.Option(help="Extra delay of every reply (s).")] = 0.0,
     dead_module: Annotated[
         list[str] | None, typer.Option(help="ID@SECONDS: that module dies then (repeatable).")
@@ -342,12 +365,21 @@ def robot_emulate(
         body, mode, params, frequency, lag_per_joint, activation, recorded, head_law, armature
     )
     loop = _loop(
-        period, duration, read, read_speed_torque, ack, torque_limit, angle_guard, velocity_filter
+        period,
+        duration,
+        read,
+        read_speed_torque,
+        ack,
+        torque_limit,
+        angle_guard,
+        velocity_filter,
+        architecture,
     )
     if latency not in ("default", "ideal"):
         raise InputError(f"--latency must be 'default' or 'ideal', got {latency!r}.")
     faults = Faults(
         lost_reply_probability=lost_replies,
+        lost_broadcast_probability=lost_broadcasts,
         late_reply_s=late_replies,
         dead_modules=_dead_modules(dead_module or []),
         flood_frames_per_s=flood,
@@ -433,7 +465,8 @@ def _loop_section(run, loop, latency: str):
         rows = [[p[:-2], t.mean_s[p] * 1e3, t.max_s[p] * 1e3] for p in t.mean_s]
         notes = [
             f"The controller over the CAN bus of the emulated robot ({latency} latencies, "
-            f"simulated or real clock as asked): a {loop.period_s * 1e3:g} ms period, "
+            f"simulated or real clock as asked), the muscles computed in the "
+            f"{loop.architecture}: a {loop.period_s * 1e3:g} ms period, "
             f"{loop.read} reads, acknowledge {'on' if loop.ack else 'off'}; {t.cycles} "
             f"cycles, {t.overruns} overruns, mean period {t.mean_period_s * 1e3:.3f} ms, "
             f"jitter {t.jitter_s * 1e3:.3f} ms; frames dropped "

@@ -77,9 +77,15 @@ class Codec:
         database = config.protocol.database
         self._specs: dict[str, _Spec] = {}
         for kind, layout in LAYOUTS.items():
-            message = database.get_message_by_name(layout.message)
+            try:
+                message = database.get_message_by_name(layout.message)
+            except KeyError:  # an optional frame this DBC lacks (`read_dbc` checked)
+                continue
             ranges = {s: signal_range(message.get_signal_by_name(s)) for s in layout.signals}
             scale = None if layout.scale is None else getattr(config.protocol, layout.scale)
+            if layout.value is not None and layout.scale is None:  # the whole range per unit
+                low, high = ranges[layout.value]
+                scale = high - low + 1
             self._specs[kind] = _Spec(kind, layout, message, ranges, scale)
         self._by_id = {spec.message.frame_id: spec for spec in self._specs.values()}
         # How many cycle numbers a position request can carry: the head's run modulo this.
@@ -104,6 +110,22 @@ class Codec:
         """Set module ``dst``'s torque to ``torque_nm`` N*m (> 0 increases the angle); with
         ``ack`` the module answers with a torque acknowledge once it has taken it."""
         return self._encode("torque_command", dst, torque_nm, ack)
+
+    def stimulation_broadcast(self, phase_cycles: float, sequence: int = 0) -> can.Message:
+        """The stimulation's phase, ``phase_cycles`` (taken modulo 1), to every module, in
+        the head's period ``sequence``: the modules architecture's one frame a period.
+        Refused when the DBC has no such message."""
+        if "stimulation_broadcast" not in self._specs:
+            raise InputError(
+                f"the DBC has no message {LAYOUTS['stimulation_broadcast'].message!r}, which "
+                "the modules architecture sends: add it (docs/robot-protocol.md) or run "
+                "--architecture head."
+            )
+        spec = self._specs["stimulation_broadcast"]
+        counts = round((float(phase_cycles) % 1.0) * spec.scale) % int(spec.scale)
+        return self._encode(
+            "stimulation_broadcast", self.broadcast, counts / spec.scale, sequence=sequence
+        )
 
     # Frames a module sends (for emulated modules).
     def position_reply(self, sdn: int, angle_rad: float, sequence: int = 0) -> can.Message:

@@ -202,6 +202,8 @@ def _check_fits(
     for layout in LAYOUTS.values():
         if broadcast and layout.from_module:
             continue
+        if layout.optional and layout.message not in {m.name for m in database.messages}:
+            continue
         message = database.get_message_by_name(layout.message)
         low, high = signal_range(message.get_signal_by_name(layout.address))
         if not low <= address <= high:

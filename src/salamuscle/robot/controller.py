@@ -41,12 +41,15 @@ from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
 from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
-from salamuscle.robot.drive import Drive
+from salamuscle.robot.drive import Drive, DriveOutput
 from salamuscle.robot.link import Link
 from salamuscle.robot.protocol import LAYOUTS, signal_range
 from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
 
 READ_MODES = ("broadcast", "poll")
+# Where the muscles are computed: in the head, which sends every module its torque, or in
+# the modules, to which the head sends the stimulation's phase (`salamuscle.robot.firmware`).
+ARCHITECTURES = ("head", "modules")
 # The exit zeros: how long one module's zero is retried through bus errors (s), and how
 # often it is sent before its acknowledge is given up on.
 ZERO_RETRY_S = 0.05
@@ -58,14 +61,24 @@ BUS_ERRORS = (can.CanError, OSError)
 
 def check_setup(config: RobotConfig, n_joints: int, settings: LoopSettings) -> None:
     """Refuse, in one sentence, a configuration whose modules are not one per actuated joint
-    of a robot of ``n_joints``, or whose torque frame cannot carry the loop's torque limit."""
+    of a robot of ``n_joints``, whose torque frame cannot carry the loop's torque limit, or
+    whose DBC lacks the stimulation broadcast the modules architecture sends."""
     if len(config.module_ids) != n_joints:
         raise InputError(
             f"the configuration names {len(config.module_ids)} modules, the robot has "
             f"{n_joints} actuated joints: give one module id per joint."
         )
+    database = config.protocol.database
+    broadcast = LAYOUTS["stimulation_broadcast"].message
+    names = {m.name for m in database.messages}
+    if settings.architecture == "modules" and broadcast not in names:
+        raise InputError(
+            f"the DBC {config.protocol.dbc} has no message {broadcast!r}, which the modules "
+            "architecture sends once a period: add it (docs/robot-protocol.md) or run "
+            "--architecture head."
+        )
     layout = LAYOUTS["torque_command"]
-    message = config.protocol.database.get_message_by_name(layout.message)
+    message = database.get_message_by_name(layout.message)
     low, high = signal_range(message.get_signal_by_name(layout.value))
     scale = getattr(config.protocol, layout.scale)
     carried = min(-low, high) / scale
@@ -85,7 +98,12 @@ class LoopSettings:
     module for its speed and torque; ``read_timeout_s``, how long replies are awaited
     after a request (default: 80 % of the period); ``ack`` on the torque commands,
     awaited up to ``ack_timeout_s``; ``torque_pause_s`` between torque frames;
-    ``velocity_filter_s`` the velocity filter's time constant; ``safety``."""
+    ``velocity_filter_s`` the velocity filter's time constant; ``safety``;
+    ``architecture`` ``"head"`` (the head computes the muscles and commands every torque)
+    or ``"modules"`` (the head sends the stimulation's phase once a period and supervises:
+    it reads the angles, stops a joint past its guard with a torque command and zeroes
+    every module on the way out; the modules compute their muscles,
+    `salamuscle.robot.firmware`)."""
 
     period_s: float = defaults.PERIOD_S
     duration_s: float | None = 10.0
@@ -97,9 +115,14 @@ class LoopSettings:
     torque_pause_s: float = 1e-4
     velocity_filter_s: float = defaults.VELOCITY_FILTER_S
     safety: SafetySettings = field(default_factory=SafetySettings)
+    architecture: str = "head"
 
     def __post_init__(self) -> None:
         validation.positive("period", self.period_s, " s")
+        if self.architecture not in ARCHITECTURES:
+            raise InputError(
+                f"architecture must be 'head' or 'modules', got {self.architecture!r}."
+            )
         if self.duration_s is not None:
             validation.positive("duration", self.duration_s, " s")
         if self.read not in READ_MODES:
@@ -166,9 +189,15 @@ class Controller:
 
     def warnings(self) -> list[str]:
         """What is wrong with the settings but not forbidden: an explicit Euler activation
-        at a period beyond its stability limit."""
+        in the head at a period beyond its stability limit."""
         notes = []
-        if self.drive.mode == "muscle" and self.drive.activation_update == "euler":
+        # In the modules architecture the activation steps at the modules' 1 ms, not here.
+        head_computes = self.settings.architecture == "head"
+        if (
+            head_computes
+            and self.drive.mode == "muscle"
+            and self.drive.activation_update == "euler"
+        ):
             limit = euler_stability_limit(self.drive.max_stimulation())
             if self.settings.period_s > limit:
                 notes.append(
@@ -212,7 +241,10 @@ class Controller:
         answered = self._read()
         t1 = link.now()
         began = time.perf_counter()
-        out = self.drive.step(t0 - start, s.period_s, self.angle, self.velocity)
+        if s.architecture == "modules":
+            out = self._unknown_drive_output()
+        else:
+            out = self.drive.step(t0 - start, s.period_s, self.angle, self.velocity)
         silent, stop = self.watchdog.update(answered)
         self._tell_silence(silent, t0 - start, k)
         torque = np.where(silent, 0.0, out.torque)
@@ -222,7 +254,15 @@ class Controller:
             torque = np.zeros_like(torque)
         link.computed(time.perf_counter() - began)
         t2 = link.now()
-        self._write(torque)
+        if s.architecture == "modules":
+            # The modules' torques are theirs: the head knows only which it stops, every
+            # joint past its guard whatever its torque.
+            guarded = np.abs(self.angle) > s.safety.angle_guard
+            stopped = guarded | silent
+            self._broadcast(t0 - start, stopped)
+            torque = np.where(stopped, 0.0, np.nan)
+        else:
+            self._write(torque)
         t3 = link.now()
         self.log.add(
             cycle=k,
@@ -322,6 +362,23 @@ class Controller:
                 self._await_ack(ident, link.now() + s.ack_timeout_s)
             if s.torque_pause_s > 0:
                 link.sleep_until(link.now() + s.torque_pause_s)
+
+    def _unknown_drive_output(self) -> DriveOutput:
+        """What the head logs of the muscles it does not compute: NaN."""
+        nan = np.full((len(self.index), 2), np.nan)
+        return DriveOutput(nan[:, 0].copy(), nan, nan, nan, nan, nan, nan)
+
+    def _broadcast(self, t: float, stopped: np.ndarray) -> None:
+        """The modules architecture's write: the stimulation's phase at ``t`` (s of the run)
+        to every module, then a zero torque to each module the head stops this period
+        (held until the next broadcast)."""
+        s, link, codec = self.settings, self.link, self.codec
+        frequency = self.drive.stimulation.frequency
+        link.send(codec.stimulation_broadcast(frequency * t, self._sequence))
+        for j in np.flatnonzero(stopped):
+            if s.torque_pause_s > 0:
+                link.sleep_until(link.now() + s.torque_pause_s)
+            link.send(codec.torque_command(codec.module_ids[j], 0.0, False))
 
     def _await_ack(self, ident: int, deadline: float) -> bool:
         """Wait for module ``ident``'s acknowledge until ``deadline``; whether it came."""

@@ -211,7 +211,7 @@ class Drive:
         p = self.params
         types = p.has_fibre_types
         fast = p.fast_fraction[0] if types else np.zeros(na)
-        torque, lengths, velocity, force, energy, damping, stiffness = _muscles(
+        torque, lengths, velocity, force, energy, damping, stiffness = muscle_cycle(
             self.activation,
             self.activation_fast,
             self.fibre,
@@ -262,7 +262,7 @@ def implicit_torque(
 
 
 @njit(cache=True)
-def _muscles(
+def muscle_cycle(
     activation,
     activation_fast,
     fibre,

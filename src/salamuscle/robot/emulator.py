@@ -95,16 +95,22 @@ class Faults:
     """Faults to inject: each reply lost with ``lost_reply_probability``; every reply
     ``late_reply_s`` late; modules that die (stop answering and drop their torque to zero)
     at given times, ``dead_modules`` {module id: s}; another node on the bus sending
-    ``flood_frames_per_s`` 8-byte frames at a higher priority; ``seed`` for the draws."""
+    ``flood_frames_per_s`` 8-byte frames at a higher priority; each module missing each
+    stimulation broadcast with ``lost_broadcast_probability`` (the modules architecture);
+    ``seed`` for the draws."""
 
     lost_reply_probability: float = 0.0
     late_reply_s: float = 0.0
     dead_modules: dict[int, float] = field(default_factory=dict)
     flood_frames_per_s: float = 0.0
+    lost_broadcast_probability: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
         validation.in_closed("lost_reply_probability", self.lost_reply_probability, 0.0, 1.0)
+        validation.in_closed(
+            "lost_broadcast_probability", self.lost_broadcast_probability, 0.0, 1.0
+        )
         validation.at_least("late_reply_s", self.late_reply_s, 0.0, " s")
         validation.at_least("flood_frames_per_s", self.flood_frames_per_s, 0.0, " frames/s")
 
@@ -130,7 +136,10 @@ class ReceivedFrame:
 
 class EmulatedRobot:
     """Emulated modules ``config.module_ids`` driving ``robot`` (one module per actuated
-    joint, in order) in ``water``, on the module side of ``bus``; the plant steps ``dt``."""
+    joint, in order) in ``water``, on the module side of ``bus``; the plant steps ``dt``.
+    With ``firmware`` (one `salamuscle.robot.firmware.ModuleFirmware` per module, in joint
+    order) the modules compute their own muscles at their own rate from the head's
+    stimulation broadcasts (the modules architecture); ``module_log`` keeps each tick."""
 
     def __init__(
         self,
@@ -144,6 +153,7 @@ class EmulatedRobot:
         dt: float = 1e-3,
         motor_armature: float = 0.0,
         initial_angles=None,
+        firmware: list | None = None,
     ) -> None:
         if len(config.module_ids) != robot.n_joints:
             raise InputError(
@@ -195,6 +205,16 @@ class EmulatedRobot:
         for ident, at in self.faults.dead_modules.items():
             self._schedule(at, "die", ident)
         self._dead: set[int] = set()
+        # The modules architecture: each module's firmware (`salamuscle.robot.firmware`), in
+        # joint order, ticking at its own rate; what each tick computed, by module id.
+        if firmware is not None and len(firmware) != na:
+            raise InputError(f"{len(firmware)} module firmwares for {na} modules.")
+        self.firmware = (
+            {} if firmware is None else dict(zip(config.module_ids, firmware, strict=True))
+        )
+        self.module_log: dict[int, list] = {ident: [] for ident in self.firmware}
+        for ident in self.firmware:
+            self._schedule(0.0, "tick", ident)
         self._keep()
 
     # The event core.
@@ -258,6 +278,10 @@ class EmulatedRobot:
         elif kind == "flood":
             self._on_bus(t, 8)
             self._schedule(t + 1.0 / self.faults.flood_frames_per_s, "flood", None)
+        elif kind == "tick":
+            self._tick(t, payload)
+        elif kind == "motor":
+            self._motor(t, *payload)
         elif kind == "die":
             self._dead.add(payload)
             module = self.modules[payload]
@@ -277,6 +301,14 @@ class EmulatedRobot:
             if module.ident in self._dead:
                 continue
             self.received.append(ReceivedFrame(t, module.ident, frame.kind, frame.value))
+            if frame.kind == "stimulation_broadcast":
+                # The bus PIC keeps the phase itself: no I2C transaction.
+                lost = self.faults.lost_broadcast_probability
+                if lost > 0 and self._rng.random() < lost:
+                    continue
+                if module.ident in self.firmware:
+                    self.firmware[module.ident].on_broadcast(t, frame.value)
+                continue
             if module.busy_until > t:
                 if len(module.queue) >= self.timing.module_buffer:
                     self.dropped[f"module {module.ident} buffer full"] += 1
@@ -296,6 +328,8 @@ class EmulatedRobot:
         reply = None
         j = module.joint
         if frame.kind == "torque_command":
+            if ident in self.firmware:
+                self.firmware[ident].on_torque_command(frame.value)
             self._command(t, j, frame.value)
             if frame.ack:
                 reply = self.codec.torque_ack(ident)
@@ -315,6 +349,32 @@ class EmulatedRobot:
                 ready = t + self.faults.late_reply_s
                 self._schedule(self._on_bus(ready, len(reply.data)), "send", reply)
         if module.queue:
+            self._start(t, module, module.queue.pop(0))
+
+    def _tick(self, t: float, ident: int) -> None:
+        """One loop of module ``ident``'s firmware: it reads its encoder, computes its
+        muscles and sends its motor the torque over I2C (``i2c_s``, which holds the module's
+        bus frames meanwhile); the next loop one firmware period on."""
+        if ident in self._dead:
+            return
+        module, firmware = self.modules[ident], self.firmware[ident]
+        self._advance_plant(t)
+        out = firmware.tick(t, self._measured_angle(module.joint))
+        self.module_log[ident].append((t, out))
+        # The torque goes to the motor PIC once the I2C is free (a frame's transaction may
+        # hold it); frames that come meanwhile wait in the module's buffer.
+        module.busy_until = max(t, module.busy_until) + self.timing.i2c_s
+        self._schedule(module.busy_until, "motor", (ident, out.torque))
+        self._schedule(t + firmware.period, "tick", ident)
+
+    def _motor(self, t: float, ident: int, torque: float) -> None:
+        """Module ``ident``'s firmware torque reached its motor; its I2C takes the next
+        waiting frame."""
+        if ident in self._dead:
+            return
+        module = self.modules[ident]
+        self._command(t, module.joint, torque)
+        if module.queue and module.busy_until <= t:
             self._start(t, module, module.queue.pop(0))
 
     def _measured_angle(self, j: int) -> float:

@@ -111,3 +111,21 @@ def faults_figure(rows: list[dict], path: Path) -> Path:
     missing.invert_yaxis()
     missing.set(xlabel="cycles", title="Cycles missing an answer")
     return save_figure(fig, path)
+
+
+def architecture_figure(study: dict, path: Path) -> Path:
+    """Kinematic error against the control (broadcast) period for each architecture, with
+    the engine's error as a line; unstable runs marked."""
+    fig, ax = subplots(1, 1, figsize=(6, 4))
+    for architecture, style in (("head", "-o"), ("modules", "-s")):
+        sel = sorted(
+            (r for r in study["runs"] if r["architecture"] == architecture),
+            key=lambda r: r["period_ms"],
+        )
+        ax.plot([r["period_ms"] for r in sel], [r["error"] for r in sel], style, label=architecture)
+        bad = [r for r in sel if not r["stable"]]
+        ax.plot([r["period_ms"] for r in bad], [r["error"] for r in bad], "x", color="red", ms=9)
+    ax.axhline(study["engine"]["error"], color="gray", ls="--", label="engine")
+    ax.set(xlabel="period (ms)", ylabel="kinematic error", title="Head or modules (x: unstable)")
+    ax.legend(fontsize="small")
+    return save_figure(fig, path)

@@ -43,7 +43,10 @@ class Layout:
     holding a module id (``dst`` towards a module, ``sdn`` from one) and, for frames that
     carry a value, its signal, the `ProtocolConfig` attribute that scales it into counts
     and its physical unit; ``flag`` is TorqueCommand's acknowledge request; ``sequence``
-    the cycle number a position request carries and its reply echoes."""
+    the cycle number a position request carries and its reply echoes. A value without a
+    ``scale`` spans its signal's whole range: counts per unit = the range's size (the
+    stimulation phase, in cycles). An ``optional`` frame may be missing from a DBC; only
+    what uses it needs it (the broadcast stimulation: the modules architecture)."""
 
     message: str
     address: str
@@ -52,6 +55,7 @@ class Layout:
     unit: str | None = None
     flag: str | None = None
     sequence: str | None = None
+    optional: bool = False
 
     @property
     def signals(self) -> tuple[str, ...]:
@@ -78,13 +82,18 @@ LAYOUTS: dict[str, Layout] = {
         "TorqueCommand", "dst", "torque", "torque_counts_per_nm", "N*m", flag="ack"
     ),
     "torque_ack": Layout("TorqueAck", "sdn"),
+    # The modules architecture (docs/robot.md, "The muscles in the modules"): the head's
+    # stimulation phase, once a period, from which every module computes its own muscles.
+    "stimulation_broadcast": Layout(
+        "StimulationBroadcast", "dst", "phase", unit="cycles", sequence="seq", optional=True
+    ),
 }
 
 
 def read_dbc(dbc: str | Path) -> Database:
     """The DBC file ``dbc`` (`BUILTIN`: the packaged one), refused in one sentence unless it
-    holds every message and signal of `LAYOUTS` as plain standard-id frames with distinct
-    ids."""
+    holds every message and signal of `LAYOUTS` (an optional message may be missing) as
+    plain standard-id frames with distinct ids."""
     if dbc == BUILTIN:
         resource = resources.files("salamuscle.robot").joinpath("data", DBC_FILE)
         with resources.as_file(resource) as path:
@@ -106,7 +115,9 @@ def _check_layouts(dbc: str | Path, database: Database) -> None:
         try:
             message = database.get_message_by_name(layout.message)
         except KeyError:
-            needed = ", ".join(x.message for x in LAYOUTS.values())
+            if layout.optional:
+                continue
+            needed = ", ".join(x.message for x in LAYOUTS.values() if not x.optional)
             raise InputError(
                 f"{dbc} has no message {layout.message!r}; salamuscle needs {needed}."
             ) from None

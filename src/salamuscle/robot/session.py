@@ -26,6 +26,7 @@ from salamuscle.robot.controller import Controller, LoopSettings, RunSummary, ch
 from salamuscle.robot.cyclelog import SIDES, CycleLog
 from salamuscle.robot.drive import EXPLICIT_LIMIT, Drive
 from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
+from salamuscle.robot.firmware import module_firmware
 from salamuscle.robot.link import RealTimeLink, SimulatedLink
 from salamuscle.simulate import SimulationInputs, Trajectory
 
@@ -135,6 +136,13 @@ def emulate(
     simulated = clock == "simulated"
     head = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
     side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    firmware = None
+    if loop.architecture == "modules":
+        firmware = module_firmware(
+            drive,
+            torque_limits=loop.safety.limits(robot.n_joints),
+            velocity_filter_s=loop.velocity_filter_s,
+        )
     try:
         emulator = EmulatedRobot(
             robot,
@@ -145,6 +153,7 @@ def emulate(
             water=water,
             dt=plant_dt,
             motor_armature=motor_armature,
+            firmware=firmware,
         )
         if simulated:
             link = SimulatedLink(
@@ -190,6 +199,22 @@ def instability(when: float, drive: Drive, period: float) -> str:
     )
 
 
+def module_records(emulator: EmulatedRobot, grid: np.ndarray, name: str) -> np.ndarray:
+    """(T, n, 2) of the modules' muscle quantity ``name`` (a field of
+    `salamuscle.robot.firmware.ModuleOutput`) on ``grid`` (s), each module's last tick at or
+    before each instant (zero before its first)."""
+    out = np.zeros((grid.size, len(emulator.firmware), 2))
+    for j, ident in enumerate(emulator.firmware):
+        ticks = emulator.module_log[ident]
+        if not ticks:
+            continue
+        times = np.array([t for t, _ in ticks])
+        values = np.array([getattr(o, name) for _, o in ticks])
+        index = np.searchsorted(times, grid, side="right") - 1
+        out[index >= 0, j] = values[index[index >= 0]]
+    return out
+
+
 def emulated_trajectory(
     emulator: EmulatedRobot, log: pd.DataFrame, drive: Drive, water: Water | None = None
 ) -> Trajectory:
@@ -219,6 +244,8 @@ def emulated_trajectory(
     held = np.clip(np.searchsorted(cycles, grid, side="right") - 1, 0, None)
 
     def muscles(name: str, unit: str = "") -> np.ndarray:
+        if emulator.firmware:  # the modules computed them: each module's ticks, held
+            return module_records(emulator, grid, name)[None]
         if not len(log):
             return np.zeros((1, grid.size, na, 2))
         columns = [[f"{name}_{side}_{j + 1}{unit}" for side in SIDES] for j in range(na)]

@@ -1,6 +1,7 @@
 """The studies of thesis chapter 5 on the emulated robot (simulated clock, default
 latencies), written as one report: the loop-time ladder (5.3), stability against the
-control period and the activation update (fig 5.1, 5.4), and faults (5.3.5, 5.5).
+control period and the activation update (fig 5.1, 5.4), faults (5.3.5, 5.5), and the
+muscles computed in the head or in the modules (6.6) against the engine.
 
 Every number comes from a run of the controller against the emulated modules; the
 thesis' figures stand beside them where it gives some.
@@ -17,15 +18,21 @@ from pathlib import Path
 import numpy as np
 
 from salamuscle import analysis
+from salamuscle.base.errors import InputError
 from salamuscle.base.version import __version__
 from salamuscle.io.output_folder import check_replaceable, write_staged
+from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
 from salamuscle.model import morphology
+from salamuscle.model.emg import ReconstructedEMG
 from salamuscle.model.parameters import MuscleParameters
-from salamuscle.robot.controller import LoopSettings
+from salamuscle.model.target import thesis_target
+from salamuscle.robot import defaults
+from salamuscle.robot.controller import ARCHITECTURES, LoopSettings
 from salamuscle.robot.cyclelog import n_joints, timing
-from salamuscle.robot.drive import Drive
+from salamuscle.robot.drive import Drive, joint_inertia
 from salamuscle.robot.emulator import Faults, Timing
 from salamuscle.robot.session import EmulatedRun, emulate, robot_test_stimulation
+from salamuscle.simulate import simulate
 
 MARKER = "study.json"
 # Thesis 5.3: the loop time of each step, 8 modules, ms (low, high).
@@ -46,10 +53,12 @@ class Plan:
     frequencies: tuple[float, ...] = (0.5, 1.0)
     sweep_s: float = 10.0
     faults_s: float = 10.0
+    broadcast_periods: tuple[float, ...] = (0.005, 0.008, 0.02, 0.05)
+    architecture_s: float = 10.0
 
     @classmethod
     def quick(cls) -> Plan:
-        return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0)
+        return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0, (0.008, 0.05), 6.0)
 
 
 def _robot_test_drive(
@@ -200,6 +209,102 @@ def fault_runs(plan: Plan, robot=None, progress=lambda text: None) -> list[dict]
     return rows
 
 
+def _fitted_drive(robot) -> Drive:
+    """The shipped fitted set with the EMG it was fitted with, at 1 Hz, the implicit law
+    and the modules' armature: what `salamuscle robot emulate --params fitted` drives."""
+    params, _ = load_parameters("fitted", robot)
+    emg = ReconstructedEMG.for_robot(robot, fitted_emg_wave_speed("fitted"), frequency=1.0)
+    inertia = joint_inertia(robot, defaults.MOTOR_ARMATURE)
+    return Drive(robot, "muscle", params, emg, inertia=inertia)
+
+
+def _swum(traj, seconds: float) -> dict:
+    """A run's kinematic error against the thesis' target, mean joint amplitude and speed
+    over its second half (NaN where it stopped too soon)."""
+    transient = seconds / 2
+    if traj.time[-1] - transient < 1.0:
+        return {"error": math.nan, "amplitude_rad": math.nan, "speed_bl_per_s": math.nan}
+    result = analysis.analyse(traj, transient=transient, frequency=1.0)[0]
+    error = analysis.trajectory_error(traj, thesis_target(), transient, 1.0)[0]
+    return {
+        "error": float(error),
+        "amplitude_rad": float(np.mean(result.amplitude_rad)),
+        "speed_bl_per_s": result.speed_bl_per_s,
+    }
+
+
+def _architecture_row(run: EmulatedRun, seconds: float, engine_error: float) -> dict:
+    log = run.log
+    n = n_joints(log)
+    guarded = bool(log[[f"guarded_{j}" for j in range(1, n + 1)]].to_numpy().any())
+    applied = np.abs(run.trajectory.joint_torque[0, :, :n])
+    row = _swum(run.trajectory, seconds)
+    return row | {
+        "error_ratio": row["error"] / engine_error,
+        "peak_torque_nm": float(applied.max()),
+        "stop_reason": run.summary.stop_reason,
+        "stable": bool(run.summary.stop_reason is None and not guarded),
+    }
+
+
+def architecture_study(plan: Plan, robot=None, progress=lambda text: None) -> dict:
+    """The fitted set on the emulated robot with the muscles in the head and in the modules
+    (issue 23, thesis 6.6), at each broadcast period of ``plan``, against the engine's
+    muscle mode with the modules' armature; then the modules architecture with faults."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    seconds = plan.architecture_s
+    reference = _fitted_drive(robot)
+    progress("architectures: the engine's muscle mode")
+    engine = simulate(
+        robot,
+        reference.params,
+        reference.stimulation,
+        seconds,
+        motor_armature=defaults.MOTOR_ARMATURE,
+        record_muscles=False,
+    )
+    engine_row = _swum(engine, seconds)
+    rows = []
+    for architecture in ARCHITECTURES:
+        for period in plan.broadcast_periods:
+            progress(f"architectures: {architecture}, {period * 1e3:g} ms")
+            loop = LoopSettings(period_s=period, duration_s=seconds, architecture=architecture)
+            try:
+                run = emulate(robot, _fitted_drive(robot), loop)
+            except InputError as exc:  # the emulated body went unstable
+                rows.append(
+                    {"architecture": architecture, "period_ms": period * 1e3, "error": math.nan,
+                     "error_ratio": math.nan, "amplitude_rad": math.nan,
+                     "speed_bl_per_s": math.nan, "peak_torque_nm": math.nan,
+                     "stop_reason": str(exc), "stable": False}
+                )  # fmt: skip
+                continue
+            row = {"architecture": architecture, "period_ms": period * 1e3}
+            rows.append(row | _architecture_row(run, seconds, engine_row["error"]))
+    faults = []
+    for name, fault in MODULE_FAULTS:
+        progress(f"architectures: modules, {name}")
+        loop = LoopSettings(period_s=0.008, duration_s=seconds, architecture="modules")
+        run = emulate(robot, _fitted_drive(robot), loop, faults=fault)
+        silent = sum(
+            out.state == "silent" for ticks in run.emulator.module_log.values() for _, out in ticks
+        )
+        faults.append(
+            {"fault": name}
+            | _architecture_row(run, seconds, engine_row["error"])
+            | {"silent_module_ticks": int(silent)}
+        )
+    return {"engine": engine_row, "runs": rows, "faults": faults}
+
+
+MODULE_FAULTS = (
+    ("none", Faults()),
+    ("20 % of broadcasts lost", Faults(lost_broadcast_probability=0.2, seed=1)),
+    ("90 % of broadcasts lost", Faults(lost_broadcast_probability=0.9, seed=1)),
+    ("module 4 dies at 3 s", Faults(dead_modules={4: 3.0})),
+)
+
+
 def write_studies(
     out: Path,
     plan: Plan | None = None,
@@ -210,7 +315,12 @@ def write_studies(
     ``out/index.html`` (tables, figures) and ``out/study.json`` (every number); returns the
     page's path. A folder holding an earlier study is only replaced with ``overwrite``."""
     from salamuscle.report.html import Figure, Section, Table, write_page
-    from salamuscle.robot.figures import faults_figure, ladder_figure, stability_figure
+    from salamuscle.robot.figures import (
+        architecture_figure,
+        faults_figure,
+        ladder_figure,
+        stability_figure,
+    )
 
     out = Path(out)
     check_replaceable(out, MARKER, overwrite, "a robot study")
@@ -219,12 +329,19 @@ def write_studies(
     ladder = loop_time_ladder()
     sweep = stability_sweep(plan, progress=progress)
     faults = fault_runs(plan, progress=progress)
+    architectures = architecture_study(plan, progress=progress)
 
     def write(folder: Path) -> list[Path]:
         files = [folder / MARKER]
         (folder / MARKER).write_text(
             json.dumps(
-                {"version": __version__, "ladder": ladder, "stability": sweep, "faults": faults},
+                {
+                    "version": __version__,
+                    "ladder": ladder,
+                    "stability": sweep,
+                    "faults": faults,
+                    "architectures": architectures,
+                },
                 indent=2,
             )
             + "\n",
@@ -233,7 +350,8 @@ def write_studies(
         ladder_png = ladder_figure(ladder, folder / "ladder.png")
         stability_png = stability_figure(sweep, folder / "stability.png")
         faults_png = faults_figure(faults, folder / "faults.png")
-        files += [ladder_png, stability_png, faults_png]
+        architecture_png = architecture_figure(architectures, folder / "architectures.png")
+        files += [ladder_png, stability_png, faults_png, architecture_png]
         sections = [
             Section(
                 "The loop-time ladder (thesis 5.3)",
@@ -344,6 +462,7 @@ def write_studies(
                 ],
                 figures=[Figure(faults_png, "The gait, and the answers missed, with each fault.")],
             ),
+            _architecture_section(architectures, architecture_png),
         ]
         files.append(
             write_page(
@@ -358,3 +477,59 @@ def write_studies(
     progress("writing the report")
     write_staged(out, write)
     return out / "index.html"
+
+
+def _architecture_section(study: dict, figure: Path):
+    """The report's section on the two architectures."""
+    from salamuscle.report.html import Figure, Section, Table
+
+    engine = study["engine"]
+    columns = ["period (ms)", "error", "x engine", "amplitude (rad)", "U (BL/s)", "peak (N*m)"]
+    return Section(
+        "The muscles in the head or in the modules (thesis 6.6)",
+        notes=[
+            "The shipped fitted set with the EMG it was fitted with, at 1 Hz, default latencies. "
+            "Head: the head reads the angles, computes every muscle with the implicit law and "
+            "sends each module its torque, once a period. Modules: the head sends the "
+            "stimulation's phase once a period and reads the angles to supervise; each module "
+            "computes its own muscles at 1 kHz from its own angle, clamps its torque and "
+            "falls to zero without a broadcast for 0.1 s (docs/robot.md). The engine's "
+            f"muscle mode with the modules' armature scores {engine['error']:.3f} "
+            f"(U = {engine['speed_bl_per_s']:.3f} BL/s).",
+        ],
+        tables=[
+            Table(
+                "Gait against the period",
+                ["architecture", *columns, "stable"],
+                [
+                    [
+                        r["architecture"],
+                        r["period_ms"],
+                        r["error"],
+                        r["error_ratio"],
+                        r["amplitude_rad"],
+                        r["speed_bl_per_s"],
+                        r["peak_torque_nm"],
+                        "yes" if r["stable"] else "no",
+                    ]
+                    for r in study["runs"]
+                ],
+            ),
+            Table(
+                "The modules architecture with faults (8 ms)",
+                ["fault", "error", "x engine", "U (BL/s)", "silent module ticks", "stable"],
+                [
+                    [
+                        r["fault"],
+                        r["error"],
+                        r["error_ratio"],
+                        r["speed_bl_per_s"],
+                        r["silent_module_ticks"],
+                        "yes" if r["stable"] else "no",
+                    ]
+                    for r in study["faults"]
+                ],
+            ),
+        ],
+        figures=[Figure(figure, "Kinematic error against the period, and the engine's.")],
+    )
