@@ -183,6 +183,8 @@ def _dbc_without_replies(tmp_path):
         ("dbc", "PositionReply"),
         ("seven", "the configuration names 7 modules, the robot has 8 actuated joints"),
         ("scale", "torque_counts_per_nm = 30000 lets a TorqueCommand carry at most 1.092 N*m"),
+        (["--architecture", "modules", "--mode", "pd"], "reconstructed EMG"),
+        (["--architecture", "everywhere"], "architecture must be 'head' or 'modules'"),
     ],
 )
 def test_bad_input_is_refused_before_anything_is_sent(tmp_path, args, message, monkeypatch):
@@ -284,3 +286,16 @@ def test_a_fitted_set_is_driven_on_the_robot_with_the_emg_it_was_fitted_with(tmp
     )  # fmt: skip
     assert swum.returncode == 0, swum.stderr
     assert fitted_emg_wave_speed(tmp_path / "swim" / "parameters.toml") == 1.6
+
+
+def test_the_modules_compute_the_muscles_from_the_command_line(tmp_path):
+    out = tmp_path / "modules"
+    done = cli(
+        "robot", "emulate", "--architecture", "modules", "--params", "fitted", "--frequency",
+        "1", "--duration", "3", "--lost-broadcasts", "0.2", "--no-animation", "--out", out,
+    )  # fmt: skip
+    assert done.returncode == 0, done.stdout + done.stderr
+    report = (out / "report.html").read_text()
+    assert "the muscles computed in the modules" in report
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["speed_bl_per_s"] > 0.2

@@ -37,6 +37,7 @@ import numpy as np
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
+from salamuscle.model.emg import ReconstructedEMG
 from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
 from salamuscle.robot.codec import Codec
@@ -59,10 +60,27 @@ ZERO_TRIES = 3
 BUS_ERRORS = (can.CanError, OSError)
 
 
-def check_setup(config: RobotConfig, n_joints: int, settings: LoopSettings) -> None:
+def check_modules_drive(drive: Drive) -> None:
+    """Refuse, in one sentence, a ``drive`` the modules architecture cannot run: only the
+    reconstructed EMG's bursts follow the broadcast phase."""
+    if drive.mode != "muscle" or not isinstance(drive.stimulation, ReconstructedEMG):
+        raise InputError(
+            "the modules architecture computes muscles driven by the reconstructed EMG "
+            "(its bursts follow the broadcast phase); a recorded EMG, the PD and the "
+            "passive modes run --architecture head."
+        )
+
+
+def check_setup(
+    config: RobotConfig, n_joints: int, settings: LoopSettings, drive: Drive | None = None
+) -> None:
     """Refuse, in one sentence, a configuration whose modules are not one per actuated joint
     of a robot of ``n_joints``, whose torque frame cannot carry the loop's torque limit, or
-    whose DBC lacks the stimulation broadcast the modules architecture sends."""
+    whose DBC lacks the stimulation broadcast the modules architecture sends; and, in the
+    modules architecture, a ``drive`` whose muscles a phase cannot drive (only the
+    reconstructed EMG's bursts follow one)."""
+    if settings.architecture == "modules" and drive is not None:
+        check_modules_drive(drive)
     if len(config.module_ids) != n_joints:
         raise InputError(
             f"the configuration names {len(config.module_ids)} modules, the robot has "
@@ -173,7 +191,7 @@ class Controller:
         notify: Callable[[str], None] = lambda line: None,
     ) -> None:
         na = drive.robot.n_joints
-        check_setup(codec.config, na, settings)
+        check_setup(codec.config, na, settings, drive)
         self.link, self.codec, self.drive = link, codec, drive
         self.notify = notify
         self.settings, self.log = settings, log

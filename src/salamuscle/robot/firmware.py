@@ -32,9 +32,10 @@ import numpy as np
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
-from salamuscle.model.emg import ReconstructedEMG, half_sine_burst_kernel
+from salamuscle.model.emg import half_sine_burst_kernel
 from salamuscle.model.muscle import V_MAX_PER_L_OPT
 from salamuscle.robot import defaults
+from salamuscle.robot.controller import check_modules_drive
 from salamuscle.robot.drive import Drive, implicit_torque, muscle_cycle
 
 RATE_HZ = 1000.0  # a module's loop: the firmware's rate the issue names
@@ -73,12 +74,7 @@ class ModuleFirmware:
         silence_s: float = SILENCE_S,
         velocity_filter_s: float = defaults.VELOCITY_FILTER_S,
     ) -> None:
-        if drive.mode != "muscle" or not isinstance(drive.stimulation, ReconstructedEMG):
-            raise InputError(
-                "the modules architecture computes muscles driven by the reconstructed EMG "
-                "(its bursts follow the broadcast phase); a recorded EMG, the PD and the passive "
-                "modes run --architecture head."
-            )
+        check_modules_drive(drive)
         na = drive.robot.n_joints
         if isinstance(joint, bool) or not isinstance(joint, int) or not 0 <= joint < na:
             raise InputError(f"joint must be 0..{na - 1}, got {joint!r}.")

@@ -69,7 +69,7 @@ def run_robot(
     """Run the loop on the real bus of ``config`` in real time; the configuration is checked
     against the robot and the loop before the bus is opened (`check_setup`). ``notify``
     hears of modules falling silent and answering again."""
-    check_setup(config, drive.robot.n_joints, loop)
+    check_setup(config, drive.robot.n_joints, loop, drive)
     bus = open_bus(config)
     try:
         log = CycleLog(drive.robot.n_joints, loop.period_s)
@@ -114,7 +114,7 @@ def emulate(
     if clock not in CLOCKS:
         raise InputError(f"clock must be 'simulated' or 'real', got {clock!r}.")
     config = RobotConfig.default() if config is None else config
-    check_setup(config, robot.n_joints, loop)
+    check_setup(config, robot.n_joints, loop, drive)
     timing = Timing() if timing is None else timing
     if clock == "real":
         # Two cycles on the simulated clock first, so that whatever the run compiles is
