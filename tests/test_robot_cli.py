@@ -16,8 +16,12 @@ import pytest
 from clirun import cli
 
 from salamuscle.model import morphology
+from salamuscle.robot import defaults
 from salamuscle.robot.config import RobotConfig
+from salamuscle.robot.drive import Drive
 from salamuscle.robot.emulator import EmulatedRobot, Timing
+from salamuscle.robot.firmware import module_firmware
+from salamuscle.robot.session import robot_test_stimulation
 
 
 @pytest.fixture(scope="module")
@@ -120,17 +124,28 @@ def test_fifty_interrupts_fifty_times_zeros(tmp_path):
         assert (returncode, last) == (130, ZEROS), (k, stderr)
 
 
-def test_a_run_on_a_bus_through_python_can(tmp_path):
+@pytest.mark.parametrize("architecture", ["head", "modules"])
+def test_a_run_on_a_bus_through_python_can(tmp_path, architecture):
     """`robot run` opens the configured interface with python-can; here the virtual one,
-    with emulated modules listening on its channel in real time."""
+    with emulated modules listening on its channel in real time (in the modules
+    architecture, each running its own muscles)."""
     channel = f"test-{uuid.uuid4()}"
     side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
-    robot = EmulatedRobot(morphology.preset("salamander"), RobotConfig.default(), side, Timing())
+    body = morphology.preset("salamander")
+    firmware = None
+    if architecture == "modules":
+        stimulation = robot_test_stimulation(body, defaults.FREQUENCY, defaults.LAG_PER_JOINT_DEG)
+        # 250 Hz modules: at 1 kHz the emulator's plant, stepped every millisecond, runs
+        # slower than real time on this machine (docs/robot.md).
+        firmware = module_firmware(Drive(body, "muscle", None, stimulation), rate_hz=250.0)
+    config = RobotConfig.default()
+    robot = EmulatedRobot(body, config, side, Timing(), firmware=firmware)
     robot.start_realtime()
     try:
         done = cli(
             "robot", "run", "--interface", "virtual", "--channel", channel, "--duration",
-            "0.5", "--period", "0.01", "--log", tmp_path / "run.csv",
+            "0.5", "--period", "0.01", "--architecture", architecture, "--log",
+            tmp_path / "run.csv",
         )  # fmt: skip
     finally:
         robot.finish()
@@ -142,7 +157,11 @@ def test_a_run_on_a_bus_through_python_can(tmp_path):
     assert "Control loop:" in done.stdout
     assert (tmp_path / "run.csv").read_text().startswith("cycle,t_start_s")
     kinds = {r.kind for r in robot.received}
-    assert kinds == {"position_request", "torque_command"}
+    if architecture == "head":
+        assert kinds == {"position_request", "torque_command"}
+    else:  # the phase, then the exit zeros; the modules computed their own torques
+        assert {"position_request", "stimulation_broadcast", "torque_command"} == kinds
+        assert all(ticks for ticks in robot.module_log.values())
 
 
 def _config_file(tmp_path, module_ids=(1, 2, 3, 3, 5, 6, 7, 8), torque_counts=1000.0):

@@ -213,7 +213,8 @@ class EmulatedRobot:
             {} if firmware is None else dict(zip(config.module_ids, firmware, strict=True))
         )
         self.module_log: dict[int, list] = {ident: [] for ident in self.firmware}
-        for ident in self.firmware:
+        for ident, module_firmware in self.firmware.items():
+            module_firmware.warm_up()
             self._schedule(0.0, "tick", ident)
         self._keep()
 

@@ -105,6 +105,14 @@ class ModuleFirmware:
         self._angle: float | None = None
         self.velocity = 0.0
 
+    def warm_up(self) -> None:
+        """Run one tick and forget it: its compiled code is loaded before the first real
+        tick, which would otherwise take a while (a real-time emulator's thread)."""
+        saved = (self.activation.copy(), self.activation_fast.copy(), self.fibre.copy())
+        self.tick(0.0, 0.0)
+        self.activation, self.activation_fast, self.fibre = saved
+        self._angle, self.velocity = None, 0.0
+
     def on_broadcast(self, time: float, phase: float) -> None:
         """A stimulation broadcast came at local ``time`` (s) with ``phase`` (cycles): the
         muscles take over again from any torque command."""
