@@ -135,8 +135,8 @@ def test_a_run_on_a_bus_through_python_can(tmp_path, architecture):
     firmware = None
     if architecture == "modules":
         stimulation = robot_test_stimulation(body, defaults.FREQUENCY, defaults.LAG_PER_JOINT_DEG)
-        # 250 Hz modules: at 1 kHz the emulator's plant, stepped every millisecond, runs
-        # slower than real time on this machine (docs/robot.md).
+        # 250 Hz modules: at 1 kHz the emulator steps its plant every millisecond, at about
+        # 0.6 of real time on this machine (docs/robot.md), too close to it beside other jobs.
         firmware = module_firmware(Drive(body, "muscle", None, stimulation), rate_hz=250.0)
     config = RobotConfig.default()
     robot = EmulatedRobot(body, config, side, Timing(), firmware=firmware)

@@ -187,3 +187,17 @@ def test_leaving_the_torques_unrecorded_changes_no_motion(integrator, extra):
     assert np.array_equal(full.energy, bare.energy)
     assert np.array_equal(full.step_oscillation, bare.step_oscillation)
     assert "torque_1_nm" not in bare.table(0) and "torque_1_nm" in full.table(0)
+
+
+def test_a_one_block_call_runs_on_one_thread_and_gives_the_threads_back():
+    # A batch of one block needs one thread (waking the others costs a short call as much
+    # as its steps); the caller's setting is restored, and the result does not depend on it.
+    import numba
+
+    before = numba.get_num_threads()
+    params = full_box(3, np.random.default_rng(5))
+    kwargs = {"duration": 0.5, "record_muscles": False}
+    alone = simulate(ROBOT, params, **kwargs)
+    assert numba.get_num_threads() == before
+    wide = simulate(ROBOT, params.select(np.arange(21) % 3), **kwargs)  # two blocks
+    assert np.array_equal(alone.joint_angles, wide.joint_angles[:3])

@@ -9,6 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -617,6 +618,17 @@ class EngineCall:
         iset = self.iset.copy()
         iset[batch.I_N_STEPS] = n_steps
         iset[batch.I_RECORD_EVERY] = record_every
+        # No more threads than blocks: waking an idle thread costs a one-block call (the
+        # plant's step, a robot's cycle) as much as the step itself.
+        threads = numba.get_num_threads()
+        numba.set_num_threads(max(1, min(threads, -(-n_sets // batch.BLOCK))))
+        try:
+            self._rollout(q0, v0, a0, torque_in, iset, out)
+        finally:
+            numba.set_num_threads(threads)
+        return out
+
+    def _rollout(self, q0, v0, a0, torque_in, iset, out) -> None:
         engine.specialised_rollout(self.tendons, self.types)(
             self.links,
             self.joints,
@@ -651,7 +663,6 @@ class EngineCall:
             out["ok"],
             out["step_oscillation"],
         )
-        return out
 
 
 def _int_settings(

@@ -384,13 +384,6 @@ def robot_emulate(
         dead_modules=_dead_modules(dead_module or []),
         flood_frames_per_s=flood,
     )
-    if clock == "real" and architecture == "modules":
-        console.print(
-            "[bold yellow]warning:[/] the emulated modules' 1 kHz loops step the plant every "
-            "millisecond, slower than real time on a small machine: on the real clock their "
-            "replies may come late (the simulated clock does not depend on it).",
-            highlight=False,
-        )
     check_replaceable(out, RESULT_MARKER, overwrite, "a swim result")
     setup = prepare_swim(
         body,
