@@ -2,7 +2,8 @@
 mode: stimulation, activation, muscle forces, torques, energy rates; the implicit law, the
 explicit one, two fibre types, and muscle-tendon units) against the same
 computation through the public numpy functions (the reference, same run), one module's
-loop in the modules architecture, and the jitter
+loop in the modules architecture, the shipped fitted set's simulated error against its
+emulated error with the muscles in the head and in the modules, and the jitter
 of the real-time loop against the robot emulated in a thread.
 
     python benchmarks/robot_loop.py [--cycles 20000] [--seconds 5] [--period 0.01]
@@ -19,11 +20,13 @@ import numpy as np
 
 from salamuscle.model import joint, morphology, muscle
 from salamuscle.model.parameters import MuscleParameters
+from salamuscle.robot import defaults
 from salamuscle.robot.controller import LoopSettings
 from salamuscle.robot.cyclelog import timing
 from salamuscle.robot.drive import Drive
 from salamuscle.robot.firmware import ModuleFirmware
 from salamuscle.robot.session import emulate, robot_test_stimulation
+from salamuscle.studies.robot import Plan, architecture_study
 
 
 def drive_cycle_us(
@@ -122,6 +125,15 @@ def main() -> None:
         f"(fast share 0.3) {typed:.1f} us; tendons (ratio 0.3) {units:.1f} us"
     )
     print(f"one module's loop (the modules architecture, Python reference): {tick:.1f} us")
+    study = architecture_study(Plan(broadcast_periods=(defaults.PERIOD_S,)), with_faults=False)
+    errors = {r["architecture"]: r for r in study["runs"]}
+    print(
+        f"the shipped fitted set, 10 s at {defaults.PERIOD_S * 1e3:g} ms, default latencies: "
+        f"simulated error {study['engine']['error']:.3f} (the modules' armature); emulated, "
+        f"muscles in the head {errors['head']['error']:.3f} "
+        f"({errors['head']['error_ratio']:.2f}x), in the modules "
+        f"{errors['modules']['error']:.3f} ({errors['modules']['error_ratio']:.2f}x)"
+    )
     t, p99 = realtime_jitter(args.seconds, args.period)
     print(
         f"real-time loop, {args.period * 1e3:g} ms period, {t.cycles} cycles against the "
@@ -133,7 +145,9 @@ def main() -> None:
     )
     print(
         f"jitter_ms={t.jitter_s * 1e3:.4f} compute_us={ours:.2f} "
-        f"numpy_ratio={reference / ours:.2f} module_tick_us={tick:.2f}"
+        f"numpy_ratio={reference / ours:.2f} module_tick_us={tick:.2f} "
+        f"head_error_ratio={errors['head']['error_ratio']:.3f} "
+        f"modules_error_ratio={errors['modules']['error_ratio']:.3f}"
     )
 
 

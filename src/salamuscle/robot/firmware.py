@@ -38,7 +38,7 @@ from salamuscle.robot import defaults
 from salamuscle.robot.controller import check_modules_drive
 from salamuscle.robot.drive import Drive, implicit_torque, muscle_cycle
 
-RATE_HZ = 1000.0  # a module's loop: the firmware's rate the issue names
+RATE_HZ = 1000.0  # a module's loop: the firmware rate of a joint module (issue 23)
 SILENCE_S = 0.1  # zero torque after this long without a broadcast
 
 

@@ -247,10 +247,13 @@ def _architecture_row(run: EmulatedRun, seconds: float, engine_error: float) -> 
     }
 
 
-def architecture_study(plan: Plan, robot=None, progress=lambda text: None) -> dict:
+def architecture_study(
+    plan: Plan, robot=None, progress=lambda text: None, with_faults: bool = True
+) -> dict:
     """The fitted set on the emulated robot with the muscles in the head and in the modules
     (issue 23, thesis 6.6), at each broadcast period of ``plan``, against the engine's
-    muscle mode with the modules' armature; then the modules architecture with faults."""
+    muscle mode with the modules' armature; then (``with_faults``) the modules
+    architecture with faults."""
     robot = morphology.preset("salamander") if robot is None else robot
     seconds = plan.architecture_s
     reference = _fitted_drive(robot)
@@ -282,7 +285,7 @@ def architecture_study(plan: Plan, robot=None, progress=lambda text: None) -> di
             row = {"architecture": architecture, "period_ms": period * 1e3}
             rows.append(row | _architecture_row(run, seconds, engine_row["error"]))
     faults = []
-    for name, fault in MODULE_FAULTS:
+    for name, fault in MODULE_FAULTS if with_faults else ():
         progress(f"architectures: modules, {name}")
         loop = LoopSettings(period_s=0.008, duration_s=seconds, architecture="modules")
         run = emulate(robot, _fitted_drive(robot), loop, faults=fault)
