@@ -440,6 +440,9 @@ class EmulatedRobot:
         """Run the modules and the plant in a thread, kept up with the wall clock (the head
         uses a `RealTimeLink` on the other end of the bus, which stamps its frames with
         `time.perf_counter`; the bus must preserve timestamps)."""
+        # The plant's compiled step is loaded here, not in the thread: a compile there holds
+        # its lock, and the modules answer nothing meanwhile.
+        Plant(self.robot, dt=self.plant.dt).step(np.zeros(self.robot.n_joints), 1)
         self._t0 = time.perf_counter()
         self._wall = True
         self._thread = threading.Thread(target=self._realtime, name="emulated-robot", daemon=True)

@@ -109,9 +109,11 @@ class ModuleFirmware:
         """Run one tick and forget it: its compiled code is loaded before the first real
         tick, which would otherwise take a while (a real-time emulator's thread)."""
         saved = (self.activation.copy(), self.activation_fast.copy(), self.fibre.copy())
+        phase = self._phase
+        self._phase = (0.0, 0.0)  # as after a broadcast: the bursts' kernel is loaded too
         self.tick(0.0, 0.0)
         self.activation, self.activation_fast, self.fibre = saved
-        self._angle, self.velocity = None, 0.0
+        self._phase, self._angle, self.velocity = phase, None, 0.0
 
     def on_broadcast(self, time: float, phase: float) -> None:
         """A stimulation broadcast came at local ``time`` (s) with ``phase`` (cycles): the
