@@ -68,8 +68,8 @@ def engine_arguments(robot, n_sets: int) -> tuple:
     caught = []
     real = engine.specialised_rollout
 
-    def catching(tendons, types):
-        rollout = real(tendons, types)
+    def catching(tendons, types, cpg=False):
+        rollout = real(tendons, types, cpg)
 
         def run(*args):
             caught.append(args)
@@ -160,7 +160,7 @@ def main() -> None:
     links, joints, muscles, time_lag, wave_in, torque_in = caught[:6]
     onsets, duty, table, gains, q0, v0, a0, iset, fset = caught[6:15]
     stimulation = (
-        iset[batch.I_STIM] == batch.STIM_BURSTS,
+        iset[batch.I_STIM],
         onsets,
         duty,
         fset[batch.F_FREQUENCY],

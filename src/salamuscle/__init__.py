@@ -55,6 +55,7 @@ from salamuscle.simulate import simulate as simulate  # noqa: E402
 
 _EXPORTS = {
     "salamuscle.analysis": ("BatchAnalysis", "SwimAnalysis", "analyse"),
+    "salamuscle.model.cpg": ("CPG", "DriveMapping"),
     "salamuscle.model.emg": ("ReconstructedEMG", "RecordedEMG", "Stimulation"),
     "salamuscle.fitting": (
         "FitConfig",

@@ -7,7 +7,7 @@ into the flat arrays the compiled engine takes, and unpacks what it records.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numba
 import numpy as np
@@ -17,6 +17,8 @@ from salamuscle import engine
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.engine import batch, dynamics, forces
+from salamuscle.engine.oscillators import NODE_COLUMNS
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG, Stimulation
 from salamuscle.model.energy import MODELS, SLOW_FIBRE_FRACTION
 from salamuscle.model.joint import check_moment_arm, muscle_lengths, rescaled_w
@@ -55,7 +57,7 @@ class SimulationInputs:
 
     robot: Robot
     params: MuscleParameters
-    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | None
+    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | CPG | tuple[CPG, ...] | None
     mode: str
     wave: JointWave | None
     water: Water
@@ -72,9 +74,13 @@ class SimulationInputs:
     @property
     def frequency(self) -> float | None:
         """The swimming frequency (Hz): the reconstructed EMG's, or the joint wave's in the
-        prescribed and PD modes; None for a recorded or sampled stimulation."""
-        if self.mode == "muscle" and isinstance(self.stimulation, ReconstructedEMG):
+        prescribed and PD modes; a CPG's mean intrinsic frequency (the locked chain's
+        without feedback; `Trajectory.oscillator_frequency` measures the run's); None for a
+        recorded or sampled stimulation."""
+        if self.mode == "muscle" and isinstance(self.stimulation, ReconstructedEMG | CPG):
             return float(self.stimulation.frequency)
+        if self.mode == "muscle" and isinstance(self.stimulation, tuple):
+            return float(np.mean([c.frequency for c in self.stimulation]))
         if self.mode in ("prescribed", "pd") and self.wave is not None:
             return float(self.wave.frequency)
         return None
@@ -103,7 +109,9 @@ class Trajectory:
     being finite. ``step_oscillation`` (P,) s: the longest run of steps in which a joint's
     rate zigzagged at the step rate (NaN where not watched); `rang` flags the sets whose
     run makes an oscillation of the integrator, whose numbers are the step's, not the
-    body's (docs/engine.md, "The force-velocity kink").
+    body's (docs/engine.md, "The force-velocity kink"). ``oscillators`` (P, T, N, 2): a
+    CPG's oscillators' phase (rad) and amplitude where muscles were recorded (N = 2
+    n_actuated, i = 2 joint + side), None without a CPG.
     """
 
     time: np.ndarray
@@ -125,6 +133,7 @@ class Trajectory:
     ok: np.ndarray
     step_oscillation: np.ndarray
     inputs: SimulationInputs
+    oscillators: np.ndarray | None = None
 
     # The per-set arrays, in field order (all but time and inputs).
     SET_ARRAYS = tuple(
@@ -211,7 +220,21 @@ class Trajectory:
         index = selected_sets(sets, self.n_sets)
         arrays = {name: getattr(self, name)[index] for name in self.SET_ARRAYS}
         inputs = replace(self.inputs, params=self.params.select(index))
-        return Trajectory(time=self.time, inputs=inputs, **arrays)
+        if isinstance(inputs.stimulation, tuple):
+            inputs = replace(inputs, stimulation=tuple(inputs.stimulation[i] for i in index))
+        oscillators = None if self.oscillators is None else self.oscillators[index]
+        return Trajectory(time=self.time, inputs=inputs, oscillators=oscillators, **arrays)
+
+    @property
+    def oscillator_frequency(self) -> np.ndarray | None:
+        """Each set's CPG frequency over the run's second half (Hz, (P,)): the mean rate of
+        its oscillators' phases; None without recorded oscillators."""
+        if self.oscillators is None or self.oscillators.shape[1] < 3:
+            return None
+        half = self.oscillators.shape[1] // 2
+        phase = self.oscillators[:, half:, :, 0]
+        span = self.time[-1] - self.time[half]
+        return (phase[:, -1] - phase[:, 0]).mean(axis=1) / (2 * math.pi * span)
 
     def table(self, set_index: int = 0):
         """Set ``set_index``'s recorded time series as a `pandas.DataFrame`, one row per
@@ -325,7 +348,7 @@ def default_step(robot: Robot) -> float:
 def simulate(
     robot: Robot,
     params: MuscleParameters | None = None,
-    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | None = None,
+    stimulation: ReconstructedEMG | RecordedEMG | Stimulation | CPG | list[CPG] | None = None,
     duration: float = 10.0,
     dt: float | None = None,
     *,
@@ -357,7 +380,9 @@ def simulate(
     `default_step`, 2 ms unless the robot needs its own).
 
     ``mode``: ``"muscle"`` (stimulation -> muscles -> torques; default stimulation the
-    reconstructed EMG at 1 Hz), ``"passive"`` (muscles present but never stimulated),
+    reconstructed EMG at 1 Hz; a `CPG`, or one per set, makes it the oscillators' bursts,
+    integrated with the body, its stretch fed back), ``"passive"`` (muscles present but
+    never stimulated),
     ``"prescribed"`` (actuated joints follow ``wave`` exactly; only the head's free motion
     and the passive tail are solved; torques are the ones that motion takes) or ``"pd"``
     (a PD position controller with gains ``pd_gains`` = (N*m/rad, N*m*s/rad) tracks ``wave``,
@@ -434,6 +459,9 @@ def simulate(
 
     if mode == "muscle" and stimulation is None:
         stimulation = ReconstructedEMG.for_robot(robot)
+    if mode == "muscle" and isinstance(stimulation, list | tuple):
+        stimulation = tuple(stimulation)
+    oscillators = pack_cpg(stimulation if mode == "muscle" else None, n_sets, na)
     stim_kind, onsets, duty, amplitude, frequency, table, table_t0 = _pack_stimulation(
         mode, stimulation, robot, n_steps, dt, float(params.time_lag.max())
     )
@@ -499,11 +527,27 @@ def simulate(
             clamp_energy,
             moment_arm,
         ),
-        fset=_float_settings(dt, w, amplitude, frequency, wave_frequency, table_t0),
+        fset=_float_settings(
+            dt, w, amplitude, frequency, wave_frequency, table_t0, cpg_convergence=oscillators.a
+        ),
         tendons=bool(tendons),
         types=bool(types),
+        cpg=oscillators.on,
+        cpg_pairs=oscillators.pairs,
+        cpg_nodes=oscillators.nodes,
+        cpg_edges=oscillators.edges,
     )
-    out = call.run(q0, v0, a0, torque_in, n_steps, record_every, record_muscles, record_torques)
+    out = call.run(
+        q0,
+        v0,
+        a0,
+        torque_in,
+        n_steps,
+        record_every,
+        record_muscles,
+        record_torques,
+        cpg_state=oscillators.state,
+    )
     # A set that blew up went on from rest and may have blown up again: its extremes mean
     # nothing.
     out["stop_time"][~out["ok"]] = np.nan
@@ -545,6 +589,66 @@ def simulate(
         ok=out["ok"],
         step_oscillation=out["step_oscillation"],
         inputs=inputs,
+        oscillators=out["osc"] if oscillators.on and record_muscles else None,
+    )
+
+
+@dataclass(frozen=True)
+class PackedCPG:
+    """A swim's oscillators for the engine: ``on``; ``pairs`` (E, 2), ``nodes`` (P, N, 4),
+    ``edges`` (P, E, 2), ``state`` (P, N, 3) as `engine.rollout` takes them; ``a`` the
+    amplitudes' convergence (1/s)."""
+
+    on: bool
+    pairs: np.ndarray
+    nodes: np.ndarray
+    edges: np.ndarray
+    state: np.ndarray
+    a: float
+
+
+def pack_cpg(stimulation, n_sets: int, n_joints: int) -> PackedCPG:
+    """The engine's CPG inputs for ``stimulation``: a `CPG` (every set the same) or a tuple of
+    one per set, sharing duty cycles, convergence and coupling pattern; empty for any
+    other stimulation."""
+    if not isinstance(stimulation, CPG | tuple):
+        return PackedCPG(
+            False,
+            np.zeros((0, 2), dtype=np.int64),
+            np.zeros((n_sets, 0, NODE_COLUMNS)),
+            np.zeros((n_sets, 0, 2)),
+            np.zeros((n_sets, 0, 3)),
+            0.0,
+        )
+    cpgs = (stimulation,) * n_sets if isinstance(stimulation, CPG) else stimulation
+    if len(cpgs) != n_sets or not all(isinstance(c, CPG) for c in cpgs):
+        raise InputError(
+            f"give one CPG, or one per parameter set ({n_sets}), got {len(cpgs)} stimulations."
+        )
+    first = cpgs[0]
+    if first.n_joints != n_joints:
+        raise InputError(f"the CPG has {first.n_joints} joints, the robot {n_joints}.")
+    pairs, _ = first.edges()
+    edges = []
+    for c in cpgs:
+        same = (
+            np.array_equal(c.weights != 0, first.weights != 0)
+            and np.array_equal(c.duty, first.duty)
+            and c.convergence == first.convergence
+        )
+        if not same:
+            raise InputError(
+                "the sets' CPGs must share their duty cycles, convergence and which "
+                "oscillators are coupled; their drives, weights, biases and gains may differ."
+            )
+        edges.append(c.edges()[1])
+    return PackedCPG(
+        True,
+        pairs,
+        np.ascontiguousarray([c.node_table() for c in cpgs]),
+        np.ascontiguousarray(edges),
+        np.ascontiguousarray([c.initial_state() for c in cpgs]),
+        float(first.convergence),
     )
 
 
@@ -569,6 +673,10 @@ class EngineCall:
     fset: np.ndarray
     tendons: bool = False
     types: bool = False
+    cpg: bool = False
+    cpg_pairs: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.int64))
+    cpg_nodes: np.ndarray | None = None
+    cpg_edges: np.ndarray | None = None
 
     def run(
         self,
@@ -580,13 +688,19 @@ class EngineCall:
         record_every: int,
         record_muscles: bool,
         record_torques: bool = True,
+        cpg_state: np.ndarray | None = None,
+        held_stimulation: np.ndarray | None = None,
     ) -> dict[str, np.ndarray]:
-        """The engine's records of ``n_steps`` steps from the state (``q0``, ``v0``, ``a0``)
-        with the torque mode's motors ``torque_in`` (P, n_actuated, 4: command, next
-        command, its switch time, applied torque; the command and the applied torque are
-        updated in place to their values at the end): every ``record_every`` steps and the
+        """The engine's records of ``n_steps`` steps from the state (``q0``, ``v0``, ``a0``;
+        the activations ``a0`` are left at their values at the end) with the torque mode's
+        motors ``torque_in`` (P, n_actuated, 4: command, next command, its switch time,
+        applied torque; the command and the applied torque are updated in place to their
+        values at the end): every ``record_every`` steps and the
         last, by name (``time`` in s from the start). The muscles' records, and without
-        ``record_torques`` the torques', have zero time length."""
+        ``record_torques`` the torques', have zero time length. With a CPG, its
+        oscillators start from ``cpg_state`` (P, N, 3), left there at the end; they are
+        recorded (``osc``) with the muscles. With the held stimulation,
+        ``held_stimulation`` (P, n_actuated, 2) stimulates the muscles over the call."""
         n_sets, na = self.muscles.shape[:2]
         nj = self.joints.shape[0]
         recorded_steps = np.arange(0, n_steps + 1, record_every)
@@ -615,6 +729,15 @@ class EngineCall:
             "ok": np.zeros(n_sets, dtype=np.bool_),
             "step_oscillation": np.zeros(n_sets),
         }
+        n_osc = 0 if self.cpg_nodes is None else self.cpg_nodes.shape[1]
+        out["osc"] = np.zeros((n_sets, tm if self.cpg else 0, n_osc, 2))
+        if self.cpg and cpg_state is None:
+            raise InputError("an engine call with a CPG needs its oscillators' state.")
+        out["cpg_state"] = np.zeros((n_sets, 0, 3)) if cpg_state is None else cpg_state
+        held = self.iset[batch.I_STIM] == engine.STIM_HELD
+        if held and held_stimulation is None:
+            raise InputError("an engine call with a held stimulation needs the stimulation.")
+        out["held"] = np.zeros((n_sets, na, 2)) if held_stimulation is None else held_stimulation
         iset = self.iset.copy()
         iset[batch.I_N_STEPS] = n_steps
         iset[batch.I_RECORD_EVERY] = record_every
@@ -629,7 +752,9 @@ class EngineCall:
         return out
 
     def _rollout(self, q0, v0, a0, torque_in, iset, out) -> None:
-        engine.specialised_rollout(self.tendons, self.types)(
+        no_nodes = np.zeros((self.muscles.shape[0], 0, NODE_COLUMNS))
+        no_edges = np.zeros((self.muscles.shape[0], 0, 2))
+        engine.specialised_rollout(self.tendons, self.types, self.cpg)(
             self.links,
             self.joints,
             self.muscles,
@@ -662,6 +787,12 @@ class EngineCall:
             out["angle_range"],
             out["ok"],
             out["step_oscillation"],
+            self.cpg_pairs,
+            no_nodes if self.cpg_nodes is None else self.cpg_nodes,
+            no_edges if self.cpg_edges is None else self.cpg_edges,
+            out["cpg_state"],
+            out["osc"],
+            out["held"],
         )
 
 
@@ -688,9 +819,17 @@ def _int_settings(
 
 
 def _float_settings(
-    dt, w, amplitude, frequency, wave_frequency, table_t0, motor_time_constant=0.0
+    dt,
+    w,
+    amplitude,
+    frequency,
+    wave_frequency,
+    table_t0,
+    motor_time_constant=0.0,
+    cpg_convergence=0.0,
 ) -> np.ndarray:
     fset = np.zeros(batch.F_COUNT)
+    fset[batch.F_CPG_CONVERGENCE] = cpg_convergence
     if motor_time_constant > 0:
         decay = math.exp(-dt / motor_time_constant)
         fset[batch.F_MOTOR_DECAY] = decay
@@ -792,6 +931,88 @@ def simulate_inputs_for_torque(
     return call, q0, v0
 
 
+def simulate_inputs_for_muscles(
+    robot: Robot,
+    params: MuscleParameters,
+    cpg: CPG | None,
+    *,
+    water: Water | None,
+    dt: float,
+    energy_model: str | None = "umberger2010",
+    initial_angles: ArrayLike | None = None,
+) -> tuple[EngineCall, np.ndarray, np.ndarray, PackedCPG]:
+    """The engine call of the muscle mode that a stepping controller drives, for the P sets
+    of ``params`` on ``robot`` at BDF2 steps of ``dt`` s: with a ``cpg``, its oscillators
+    stimulate the muscles (their drive and state set between calls); without, each call's
+    held stimulation does (`EngineCall.run`'s ``held_stimulation``, applied at once: a set's
+    time lag delays only the CPG's bursts, as a phase). Returns it, the initial
+    state (q0, v0) and the packed CPG. The muscles are the thesis' (rigid, one fibre type)
+    with the sets' tissue: tendons and fibre types carry state the call does not hand back,
+    and are refused."""
+    if params.has_tendons or params.has_fibre_types:
+        raise InputError(
+            "a stepped swim takes rigid muscles of one fibre type (with or without tissue): "
+            "tendons and fibre types keep state that is not carried from step to step."
+        )
+    if energy_model is not None and energy_model not in MODELS:
+        raise InputError(
+            f"energy model must be one of {', '.join(MODELS)} or None, got {energy_model!r}."
+        )
+    water = Water() if water is None else water
+    na, n_sets = robot.n_joints, params.n_sets
+    if params.n_joints != na:
+        raise InputError(
+            f"the muscle parameters are for {params.n_joints} joints, "
+            f"but robot {robot.name!r} has {na}."
+        )
+    link_table = pack_links(robot, water)
+    oscillators = pack_cpg(cpg, n_sets, na)
+    duty = cpg.duty.copy() if cpg is not None else np.full(na, 0.5)
+    call = EngineCall(
+        links=link_table,
+        joints=pack_joints(robot, 0.0, None, 0.0),
+        muscles=pack_muscles(params),
+        time_lag=params.time_lag,
+        wave=np.zeros((n_sets, na, 2)),
+        onsets=np.zeros((na, 2)),
+        duty=duty,
+        table=np.zeros((1, na, 2)),
+        gains=np.zeros((na, 2)),
+        iset=_int_settings(
+            "muscle",
+            engine.STIM_CPG if cpg is not None else engine.STIM_HELD,
+            "bdf2",
+            "exact",
+            "analytic",
+            energy_model,
+            True,
+            "thesis",
+        ),
+        fset=_float_settings(
+            float(validation.positive("dt", dt, " s")),
+            rescaled_w(),
+            0.0,
+            1.0,
+            1.0,
+            0.0,
+            cpg_convergence=oscillators.a,
+        ),
+        cpg=oscillators.on,
+        cpg_pairs=oscillators.pairs,
+        cpg_nodes=oscillators.nodes,
+        cpg_edges=oscillators.edges,
+    )
+    q0, v0 = _initial_state(link_table, na, n_sets, None, initial_angles, None, None, None)
+    return call, q0, v0, oscillators
+
+
+def still_start(links: np.ndarray, n_actuated: int, angles: ArrayLike) -> tuple:
+    """(q0, v0) of one body of packed ``links`` at joint ``angles`` (n_joints_all,) rad, at
+    rest in still water: its head moving so that the body has no momentum, as `simulate`
+    starts one."""
+    return _initial_state(links, n_actuated, 1, None, angles, None, None, None)
+
+
 def _still_water_head_velocity(links: np.ndarray, q: np.ndarray, thetad: np.ndarray):
     """The head velocity (x', y', phi0') that gives the whole body, water's added mass
     included, zero linear and angular momentum: a body set moving in still water."""
@@ -818,6 +1039,9 @@ def _pack_stimulation(mode, stimulation, robot: Robot, n_steps: int, dt: float, 
     empty = np.zeros((1, na, 2))
     if mode != "muscle":  # passive muscles, or joints driven without them
         return engine.STIM_TABLE, np.zeros((na, 2)), np.full(na, 0.5), 0.0, 1.0, empty, 0.0
+    if isinstance(stimulation, CPG | tuple):
+        first = stimulation if isinstance(stimulation, CPG) else stimulation[0]
+        return engine.STIM_CPG, np.zeros((na, 2)), first.duty.copy(), 0.0, 1.0, empty, 0.0
     if isinstance(stimulation, ReconstructedEMG):
         if stimulation.n_joints != na:
             raise InputError(f"the EMG has {stimulation.n_joints} joints, the robot {na}.")

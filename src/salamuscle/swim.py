@@ -17,6 +17,7 @@ from salamuscle.base.errors import InputError
 from salamuscle.base.version import __version__
 from salamuscle.io.output_folder import check_replaceable, write_staged
 from salamuscle.io.parameter_file import default_set, write_parameters
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import (
     DEFAULT_EMG_WAVE_SPEED,
     ReconstructedEMG,
@@ -50,7 +51,9 @@ class SwimSetup:
     cycle) the stimulation was built with, which the swim's parameters.toml records so that
     the set is swum again, or driven on the robot, with the same EMG; ``motor_armature``
     (kg*m^2) the motors' rotor inertia added at each actuated joint (0: the thesis' Webots
-    body; the robot's modules have one, docs/robot.md)."""
+    body; the robot's modules have one, docs/robot.md). With a ``cpg``
+    (`salamuscle.model.cpg`), its oscillators stimulate the muscles instead of the
+    reconstructed EMG, and the swim is analysed at the frequency they beat at."""
 
     robot: Robot
     params: MuscleParameters
@@ -67,10 +70,17 @@ class SwimSetup:
     step_check: bool = True
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED
     motor_armature: float = 0.0
+    cpg: CPG | None = None
 
     @property
     def frequency(self) -> float:
-        return self.stimulation.frequency
+        """The EMG's frequency, or the CPG's intrinsic one (Hz)."""
+        return self.stimulation.frequency if self.cpg is None else self.cpg.frequency
+
+    @property
+    def drive(self) -> ReconstructedEMG | CPG:
+        """What stimulates the muscles: the CPG if there is one, else the EMG."""
+        return self.stimulation if self.cpg is None else self.cpg
 
 
 def prepare_swim(
@@ -89,6 +99,7 @@ def prepare_swim(
     emg_wave_speed: float = DEFAULT_EMG_WAVE_SPEED,
     step_check: bool = True,
     motor_armature: float = 0.0,
+    cpg: CPG | None = None,
 ) -> SwimSetup:
     """Check every input before anything runs or is written. Without ``params``, the
     packaged set `salamuscle.io.parameter_file.default_set` picks: the ``fitted`` one for the
@@ -96,7 +107,18 @@ def prepare_swim(
     force-length width w is the robot's rescaled one (thesis eq. 3.4) unless given. The
     reconstructed EMG's wave travels ``emg_wave_speed`` BL per cycle (built as the fitting
     objective builds it, `ReconstructedEMG.for_robot`). ``dt`` defaults to the robot's
-    step (`salamuscle.simulate.default_step`)."""
+    step (`salamuscle.simulate.default_step`). A ``cpg`` replaces the EMG; its intrinsic
+    frequency is then the swim's ``frequency``."""
+    if cpg is not None:
+        if not isinstance(cpg, CPG):
+            raise InputError(f"cpg must be a CPG, got {type(cpg).__name__}.")
+        if cpg.n_joints != robot.n_joints:
+            raise InputError(f"the CPG has {cpg.n_joints} joints, the robot {robot.n_joints}.")
+        frequency = cpg.frequency
+        if frequency <= 0.0:
+            raise InputError(
+                "the CPG's drive lies outside its mapping's range: its oscillators stand still."
+            )
     if params is None:
         named = default_set(robot, float(validation.positive("frequency", frequency, " Hz")))
         params, params_source = named.parameters(robot), named.name
@@ -141,6 +163,7 @@ def prepare_swim(
         bool(step_check),
         check_emg_wave_speed(emg_wave_speed),
         float(validation.at_least("motor armature", motor_armature, 0.0, " kg*m^2")),
+        cpg,
     )
 
 
@@ -231,7 +254,7 @@ def _run(setup: SwimSetup, dt: float) -> Trajectory:
     return simulate(
         setup.robot,
         setup.params,
-        setup.stimulation,
+        setup.drive,
         setup.duration,
         dt,
         water=setup.water,
@@ -252,7 +275,7 @@ def check_step(setup: SwimSetup, traj: Trajectory) -> None:
             f"the swim stayed finite at dt {dt_ms} but not at half of it; its numbers are "
             "not to be trusted: try a smaller --dt."
         )
-    options = {"transient": setup.transient, "frequency": setup.frequency}
+    options = {"transient": setup.transient, "frequency": swimming_frequency(setup, traj)}
     coarse, fine = analysis.analyse(traj, **options)[0], analysis.analyse(finer, **options)[0]
     speed_change = abs(coarse.speed_bl_per_s - fine.speed_bl_per_s) / max(
         abs(fine.speed_bl_per_s), 0.01
@@ -287,12 +310,20 @@ def analyse_swim(
         record_muscles=False,
     )
     progress("analysing")
-    frequency = setup.frequency
+    frequency = swimming_frequency(setup, traj)
     result = analysis.analyse(
         traj, target=setup.target, transient=setup.transient, frequency=frequency
     )[0]
     reference = analysis.analyse(ref_traj, target=setup.target, transient=setup.transient)[0]
     return result, reference
+
+
+def swimming_frequency(setup: SwimSetup, traj: Trajectory) -> float:
+    """The frequency (Hz) the swim is analysed at: the EMG's, or the one set 0's CPG beat
+    at over the run's second half (its intrinsic one unless feedback moved it)."""
+    if setup.cpg is None or traj.oscillator_frequency is None:
+        return setup.frequency
+    return float(validation.positive("the CPG's frequency", traj.oscillator_frequency[0], " Hz"))
 
 
 def _write_results(
@@ -303,8 +334,9 @@ def _write_results(
     from salamuscle.report.swim_page import write_swim_report
 
     robot, target = setup.robot, setup.target
+    frequency = swimming_frequency(setup, traj)
     files = [
-        _write_metrics(setup, result, reference, folder / "metrics.json"),
+        _write_metrics(setup, result, reference, frequency, folder / "metrics.json"),
         write_parameters(
             setup.params,
             folder / "parameters.toml",
@@ -350,6 +382,12 @@ def _write_results(
         ),
         "energy": figures.energy_figure(result, fig_dir / "energy.png"),
     }
+    if setup.cpg is not None and traj.oscillators is not None:
+        from salamuscle.report.cpg_figures import oscillators_figure
+
+        figs["cpg"] = oscillators_figure(
+            traj.time, traj.oscillators[0], traj.stimulation[0], setup.cpg, fig_dir / "cpg.png"
+        )
     files += list(figs.values())
     movies = []
     if setup.animation:
@@ -365,7 +403,14 @@ def _write_results(
     progress("writing the report")
     files.append(
         write_swim_report(
-            setup, result, reference, figs, movies, folder / "report.html", extra_sections
+            setup,
+            result,
+            reference,
+            figs,
+            movies,
+            folder / "report.html",
+            extra_sections,
+            frequency,
         )
     )
     return files
@@ -378,7 +423,7 @@ def _lateral_positions_bl(robot: Robot) -> np.ndarray:
     )
 
 
-def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
+def _write_metrics(setup: SwimSetup, result, reference, frequency: float, path: Path) -> Path:
     data = result.metrics()
     data["reference_target_angles_imposed"] = {
         k: reference.metrics()[k]
@@ -411,6 +456,8 @@ def _write_metrics(setup: SwimSetup, result, reference, path: Path) -> Path:
             "time_lag": float(p.time_lag[0]),
         },
     }
+    if setup.cpg is not None:
+        data["run"]["cpg"] = setup.cpg.summary(frequency)
     if p.has_tissue:
         data["run"]["parameters"]["tissue_stiffness"] = p.tissue_stiffness[0].tolist()
         data["run"]["parameters"]["tissue_damping"] = p.tissue_damping[0].tolist()

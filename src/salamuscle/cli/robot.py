@@ -86,6 +86,14 @@ RecordedOption = Annotated[
     Path | None,
     typer.Option("--recorded", help="Drive the muscles by this recorded EMG CSV instead."),
 ]
+CPGOption = Annotated[
+    str | None,
+    typer.Option(
+        "--cpg",
+        help="Stimulate the muscles with a CPG the head runs, fed back the measured angles: "
+        "'chain' or a CPG file (as swim --cpg; docs/formats.md); the head architecture.",
+    ),
+]
 LogOption = Annotated[Path | None, typer.Option("--log", help="Cycle log file (.parquet or .csv).")]
 
 
@@ -107,13 +115,16 @@ def _drive(
     recorded=None,
     law="implicit",
     motor_armature=defaults.MOTOR_ARMATURE,
+    cpg=None,
 ):
     """The head's law: the muscles of ``params`` on the EMG they were fitted with (the
     reconstructed EMG at their `fitted_emg_wave_speed`, as a swim builds it), on the
     robot-test EMG where the set says none or ``lag_deg`` is given, or on a recorded EMG; or
     the PD law tracking the salamander's joint wave (thesis table 2.1) at ``frequency``.
     ``law`` and the joints' inertia (``motor_armature`` and the modules) as `Drive` takes
-    them."""
+    them. A ``cpg`` (`CHAIN` or a CPG file) replaces the EMG, built with the set's EMG wave
+    speed."""
+    from salamuscle.io.cpg_file import load_cpg
     from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
     from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
     from salamuscle.model.target import thesis_target
@@ -122,7 +133,11 @@ def _drive(
 
     muscles, _ = load_parameters(params, robot)
     fitted_with = None if lag_deg is not None else fitted_emg_wave_speed(params)
-    if recorded is not None:
+    if cpg is not None and recorded is not None:
+        raise InputError("give --cpg or --recorded, not both.")
+    if cpg is not None:
+        stimulation = load_cpg(cpg, robot, frequency, fitted_emg_wave_speed(params))
+    elif recorded is not None:
         stimulation = RecordedEMG.from_csv(recorded, n_joints=robot.n_joints)
     elif fitted_with is not None:
         stimulation = ReconstructedEMG.for_robot(robot, fitted_with, frequency=frequency)
@@ -266,6 +281,7 @@ def robot_run(
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
     recorded: RecordedOption = None,
+    cpg: CPGOption = None,
     log: LogOption = Path("robot-run.parquet"),
 ) -> None:
     """Run the muscles on the real robot over a CAN adapter (every input checked first)."""
@@ -274,7 +290,9 @@ def robot_run(
 
     body = morphology.load_robot(robot, tail=not no_tail)
     bus = _config(config, interface, channel, bitrate, dbc)
-    drive = _drive(body, mode, params, frequency, lag_per_joint, activation, recorded, head_law)
+    drive = _drive(
+        body, mode, params, frequency, lag_per_joint, activation, recorded, head_law, cpg=cpg
+    )
     loop = _loop(
         period,
         duration,
@@ -323,6 +341,7 @@ def robot_emulate(
     angle_guard: GuardOption = defaults.ANGLE_GUARD_RAD,
     velocity_filter: FilterOption = defaults.VELOCITY_FILTER_S,
     recorded: RecordedOption = None,
+    cpg: CPGOption = None,
     clock: Annotated[
         str, typer.Option(help="simulated (deterministic, fast) or real (the wall clock).")
     ] = "simulated",
@@ -362,7 +381,7 @@ def robot_emulate(
     bus = _config(config, None, None, bitrate, dbc)
     armature = defaults.MOTOR_ARMATURE if motor_armature is None else motor_armature
     drive = _drive(
-        body, mode, params, frequency, lag_per_joint, activation, recorded, head_law, armature
+        body, mode, params, frequency, lag_per_joint, activation, recorded, head_law, armature, cpg
     )
     loop = _loop(
         period,
@@ -394,6 +413,7 @@ def robot_emulate(
         transient=min(5.0, max(0.0, duration - 1.0 / frequency)),
         animation=animation,
         params_source=f"{params}, on the emulated robot",
+        cpg=drive.cpg.cpg if drive.cpg is not None else None,
     )
     holder = {"cycles": 0}
 

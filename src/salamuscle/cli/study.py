@@ -1,4 +1,4 @@
-"""`salamuscle study timing` and `study inverse`: studies, each into one report."""
+"""`salamuscle study timing`, `study inverse` and `study cpg`: studies, each into one report."""
 
 from __future__ import annotations
 
@@ -141,4 +141,35 @@ def study_inverse(
     )
     write_inverse_study(study, out, overwrite)
     console.print(study.verdict, highlight=False)
+    console.print(f"wrote {out / 'report.html'} and {out / 'study.json'}")
+
+
+@study_app.command("cpg")
+@clean_errors
+def study_cpg(
+    quick: Annotated[
+        bool, typer.Option(help="Fewer frequencies, turnings and gains, shorter swims.")
+    ] = False,
+    out: Annotated[Path, typer.Option("--out", help="Report folder.")] = Path("cpg-study"),
+    overwrite: OverwriteOption = False,
+) -> None:
+    """The CPG with and without stretch feedback: recovery after a push, twice the drag,
+    the timing of activation against bending, turning radius against drive difference,
+    and the gait across 0.5-2 Hz against the axolotl's; writes report.html and
+    study.json."""
+    from salamuscle.studies.cpg import CPGPlan, run_cpg_study
+
+    study = run_cpg_study(
+        out,
+        CPGPlan.quick() if quick else CPGPlan(),
+        overwrite,
+        progress=lambda text: console.print(text, highlight=False),
+    )
+    fit = study["frequency"]["cpg_fit"]
+    console.print(
+        f"CPG: speed = {fit['slope_bl_per_cycle']:.3g} BL/cycle x frequency "
+        f"+ {fit['intercept_bl_per_s']:.3g} BL/s (r^2 {fit['r2']:.3g}); stride varies "
+        f"{fit['stride_spread']:.0%} across the frequencies",
+        highlight=False,
+    )
     console.print(f"wrote {out / 'report.html'} and {out / 'study.json'}")

@@ -79,12 +79,22 @@ def swim(
         ),
     ] = True,
     motor_armature: MotorArmatureOption = 0.0,
+    cpg: Annotated[
+        str | None,
+        typer.Option(
+            help="Stimulate the muscles with a CPG of coupled oscillators instead of the "
+            "reconstructed EMG: 'chain' (locked to that EMG at --frequency, no feedback) or a "
+            "CPG file (TOML: drive or frequency, turning, couplings, feedback gains; "
+            "docs/formats.md)."
+        ),
+    ] = None,
     overwrite: OverwriteOption = False,
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("swim"),
 ) -> None:
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    from salamuscle.io.cpg_file import load_cpg
     from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
     from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
     from salamuscle.model.target import target_from_csv
@@ -95,6 +105,7 @@ def swim(
     if emg_wave_speed is None:
         fitted_with = fitted_emg_wave_speed(params) if params else None
         emg_wave_speed = DEFAULT_EMG_WAVE_SPEED if fitted_with is None else fitted_with
+    oscillators = None if cpg is None else load_cpg(cpg, body, frequency, emg_wave_speed)
     setup = prepare_swim(
         body,
         muscles,
@@ -111,6 +122,7 @@ def swim(
         emg_wave_speed,
         step_check,
         motor_armature,
+        oscillators,
     )
     if dt is None and body.step is not None:
         console.print(

@@ -6,8 +6,6 @@ from salamuscle.engine.batch import (
     INTEGRATOR_BDF2,
     INTEGRATOR_EULER,
     INTEGRATOR_EXTRAPOLATED,
-    STIM_BURSTS,
-    STIM_TABLE,
     rollout,
     specialised_rollout,
 )
@@ -18,7 +16,16 @@ from salamuscle.engine.dynamics import (
     energy_momentum,
     generalized_accelerations,
 )
-from salamuscle.engine.forces import MODE_MUSCLE, MODE_PD, MODE_PRESCRIBED, MODE_TORQUE
+from salamuscle.engine.forces import (
+    MODE_MUSCLE,
+    MODE_PD,
+    MODE_PRESCRIBED,
+    MODE_TORQUE,
+    STIM_BURSTS,
+    STIM_CPG,
+    STIM_HELD,
+    STIM_TABLE,
+)
 
 __all__ = [
     "BLOCK",
@@ -31,6 +38,8 @@ __all__ = [
     "MODE_PRESCRIBED",
     "MODE_TORQUE",
     "STIM_BURSTS",
+    "STIM_CPG",
+    "STIM_HELD",
     "STIM_TABLE",
     "accelerations",
     "energy_momentum",

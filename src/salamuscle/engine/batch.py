@@ -33,6 +33,7 @@ from salamuscle.engine.forces import (
     MODE_MUSCLE,
     MODE_PRESCRIBED,
     MODE_TORQUE,
+    STIM_HELD,
     activate,
     energy_rates,
     joint_torques,
@@ -125,6 +126,16 @@ from salamuscle.engine.lanes import (
     lane_at,
     new_arena,
 )
+from salamuscle.engine.oscillators import (
+    EDGE_ROWS,
+    OSC_ROWS,
+    end_step,
+    load_oscillators,
+    record_oscillators,
+    start_step,
+    stimulate_oscillators,
+    store_oscillators,
+)
 from salamuscle.model.joint import length_rate_kernel, muscle_lengths_kernel
 from salamuscle.model.tendon import (
     balanced_fibre_kernel,
@@ -133,7 +144,6 @@ from salamuscle.model.tendon import (
 )
 from salamuscle.model.wave import joint_wave_kernel
 
-STIM_BURSTS, STIM_TABLE = 0, 1
 INTEGRATOR_EULER, INTEGRATOR_EXTRAPOLATED, INTEGRATOR_BDF2 = 0, 1, 2
 # Columns of the per-set, per-joint parameters (`rollout`'s ``muscles``): the muscles', the
 # joint's parallel tissue (N*m/rad, N*m*s/rad), the tendon ratio (`salamuscle.model.tendon`) and
@@ -169,8 +179,9 @@ I_COUNT = 10
     F_TABLE_DT,
     F_MOTOR_DECAY,
     F_MOTOR_MEAN,
-) = range(11)
-F_COUNT = 11
+    F_CPG_CONVERGENCE,
+) = range(12)
+F_COUNT = 12
 # The torque mode's input per particle and joint: the command, the next command, its switch
 # time (s from the call's start) and the applied torque; columns 0 and 3 come back as they
 # are at the end, for the next call.
@@ -451,6 +462,17 @@ def _extrapolate_rows(arena, lane, first, stop, half, full, dst):
             y_full = arena[at(i, full) + b]
             combined = 2.0 * y_half - y_full
             arena[at(i, dst) + b] = combined if lane[lane_at(L_COMBINE) + b] != 0.0 else y_half
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _hold_stimulation(arena, p_first, n_particles, stim_in):
+    """Each particle's held stimulation into the rows `STIM`, which `forces.stimulate` then
+    leaves as they are for the call (`STIM_HELD`)."""
+    for j in range(stim_in.shape[1]):
+        for s in range(2):
+            for b in range(BLOCK):
+                p = min(p_first + b, n_particles - 1)
+                arena[at(j + 1, STIM + s) + b] = stim_in[p, j, s]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -796,11 +818,21 @@ def rollout(
     out_angle_range,
     out_ok,
     out_step_oscillation,
+    cpg_pairs,
+    cpg_nodes,
+    cpg_edges,
+    cpg_state,
+    out_osc,
+    stim_in,
     tendons,
     types,
+    cpg,
 ):
     """Simulate ``P = muscles.shape[0]`` particles for ``iset[I_N_STEPS]`` steps, `BLOCK`
     particles at a time in SIMD lanes, blocks in parallel.
+
+    ``a0`` (P, n_actuated, 2) holds the muscles' activation at the start and, in place,
+    at the end (the slow fibres' with fibre types).
 
     Records every ``iset[I_RECORD_EVERY]`` steps (and the last state) into the ``out_*``
     arrays; ``out_stim`` .. ``out_energy_rate`` may have zero time length to skip muscle
@@ -810,10 +842,20 @@ def rollout(
     later records are NaN); ``out_step_oscillation[p]`` is its longest run of steps in which
     a joint rate zigzagged at the step rate (s, `_watch`).
 
-    ``tendons`` (muscle-tendon units, `salamuscle.model.tendon`) and ``types`` (slow and
-    fast fibres, `salamuscle.model.fibres`) are meant as compile-time constants: call the
-    compiled variant `specialised_rollout` gives for them, in which the branches of the
-    features that are off are pruned, so that an option that is off costs nothing.
+    With ``cpg`` (`salamuscle.model.cpg`, `salamuscle.engine.oscillators`), the muscles'
+    stimulation comes from each particle's oscillators: ``cpg_pairs`` (E, 2) the couplings'
+    (target, source), ``cpg_nodes`` (P, N, 4) and ``cpg_edges`` (P, E, 2) their parameters,
+    ``cpg_state`` (P, N, 3) their state, at the start and (in place) at the end; ``duty``
+    the joints' duty cycles; ``out_osc`` (P, T, N, 2) records phase and amplitude (zero
+    time length: not recorded). With the held stimulation (`STIM_HELD`), each particle's
+    muscles are stimulated by ``stim_in`` (P, n_actuated, 2) over the whole call, without
+    its time lag: a controller's action held over its period.
+
+    ``tendons`` (muscle-tendon units, `salamuscle.model.tendon`), ``types`` (slow and
+    fast fibres, `salamuscle.model.fibres`) and ``cpg`` are meant as compile-time
+    constants: call the compiled variant `specialised_rollout` gives for them, in which the
+    branches of the features that are off are pruned, so that an option that is off costs
+    nothing.
     """
     n_particles = muscles.shape[0]
     n_links = links.shape[0]
@@ -824,7 +866,7 @@ def rollout(
     record_every = iset[I_RECORD_EVERY]
     mode = iset[I_MODE]
     integrator = iset[I_INTEGRATOR]
-    stim_bursts = iset[I_STIM] == STIM_BURSTS
+    held = iset[I_STIM] == STIM_HELD
     euler_activation = iset[I_EULER_ACTIVATION] != 0
     velocity_fd = iset[I_VELOCITY_FD] != 0
     energy_model = iset[I_ENERGY_MODEL]
@@ -840,7 +882,7 @@ def rollout(
     # muscle records it is skipped, unless finite-difference velocities need its lengths.
     forces_recorded = out_torque.shape[1] > 0 or muscle_records or velocity_fd
     stimulation = (
-        stim_bursts,
+        iset[I_STIM],
         onsets,
         duty,
         fset[F_FREQUENCY],
@@ -877,6 +919,10 @@ def rollout(
     if prescribed_mode:
         prescribed[:na] = True
     n_blocks = (n_particles + BLOCK - 1) // BLOCK
+    n_osc = cpg_nodes.shape[1]
+    n_edges = cpg_pairs.shape[0]
+    convergence = fset[F_CPG_CONVERGENCE]
+    osc_records = out_osc.shape[1] > 0
     for blk in prange(n_blocks):
         p_first = blk * BLOCK
         arena = new_arena(n_links)
@@ -896,6 +942,12 @@ def rollout(
             a0,
             w,
         )
+        osc = np.zeros(OSC_ROWS * n_osc * BLOCK)
+        edge = np.zeros(EDGE_ROWS * n_edges * BLOCK)
+        if cpg:
+            load_oscillators(osc, edge, lane, p_first, n_particles, cpg_nodes, cpg_edges, cpg_state)
+        if held:
+            _hold_stimulation(arena, p_first, n_particles, stim_in)
         ok = np.ones(BLOCK, dtype=np.bool_)
         failed_at = np.full(BLOCK, n_rec, dtype=np.int64)
         rec = 0
@@ -916,7 +968,10 @@ def rollout(
                         # The stimulation recorded is that at t_k; it and the energy rates
                         # reach only the muscles' records.
                         if mode == MODE_MUSCLE and muscle_records:
-                            stimulate(arena, lane, na, stimulation, k * dt)
+                            if cpg:
+                                stimulate_oscillators(arena, osc, n_osc, duty, 0.0)
+                            else:
+                                stimulate(arena, lane, na, stimulation, k * dt)
                         _forces(
                             mode,
                             joints,
@@ -942,6 +997,8 @@ def rollout(
                     else:  # the points need the rotations at y_k
                         joint_rotations(arena, nj)
                     _record(p_first, n_particles, rec, links, arena, lane, outputs, types)
+                    if cpg and osc_records:
+                        record_oscillators(osc, n_osc, p_first, n_particles, rec, out_osc)
                     rec += 1
                 if k == n_steps:
                     break
@@ -949,6 +1006,8 @@ def rollout(
                 motor_step(arena, na, k * dt, dt, fset[F_MOTOR_DECAY], fset[F_MOTOR_MEAN])
             if integrator == INTEGRATOR_BDF2:
                 _bdf2_predict(arena, lane, nj, na, dt, tendons)
+            if cpg:
+                start_step(osc, n_osc, edge, cpg_pairs, convergence, arena, joints)
             for stage in range(stages.shape[0]):
                 ev = int(stages[stage, S_EVAL])
                 hat = int(stages[stage, S_HAT])
@@ -972,7 +1031,10 @@ def rollout(
                 if types:
                     _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * src_act, ACT_FAST_EVAL, 2)
                 if mode == MODE_MUSCLE:
-                    stimulate(arena, lane, na, stimulation, t_stim)
+                    if cpg:
+                        stimulate_oscillators(arena, osc, n_osc, duty, t_stim - k * dt)
+                    else:
+                        stimulate(arena, lane, na, stimulation, t_stim)
                     activate(arena, na, euler_activation, stages[stage, S_H_ACT] * dt, types)
                 _copy_rows(arena, 1, na + 1, ACT_EVAL, ACT + 2 * dst, 2)
                 if types:
@@ -1005,6 +1067,8 @@ def rollout(
                 if stages[stage, S_RECORD] != 0.0:
                     if recording:
                         _record(p_first, n_particles, rec, links, arena, lane, outputs, types)
+                        if cpg and osc_records:
+                            record_oscillators(osc, n_osc, p_first, n_particles, rec, out_osc)
                         rec += 1
                     if k == n_steps:
                         break
@@ -1025,6 +1089,10 @@ def rollout(
                 break
             _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, tendons, types)
             _watch(arena, lane, joints, nj, dt)
+            if cpg:
+                end_step(osc, n_osc, edge, cpg_pairs, convergence, arena, joints, dt)
+        if cpg:
+            store_oscillators(osc, p_first, n_particles, cpg_state)
         for b in range(BLOCK):
             p = p_first + b
             if p >= n_particles:
@@ -1034,6 +1102,7 @@ def rollout(
             for j in range(na):
                 for s in range(2):
                     out_energy[p, j, s] = arena[at(j + 1, ENERGY + s) + b]
+                    a0[p, j, s] = arena[at(j + 1, ACT + 2 * START + s) + b]
                 if mode == MODE_TORQUE:
                     torque_in[p, j, TORQUE_CMD] = arena[at(j + 1, TAU_CMD) + b]
                     torque_in[p, j, TORQUE_APPLIED] = arena[at(j + 1, TAU_APPLIED) + b]
@@ -1042,6 +1111,8 @@ def rollout(
                 out_angle_range[p, j, 0] = arena[at(j + 1, THETA_MIN) + b]
                 out_angle_range[p, j, 1] = arena[at(j + 1, THETA_MAX) + b]
             for kk in range(failed_at[b], n_rec):
+                if cpg and osc_records:
+                    out_osc[p, kk] = np.nan
                 out_base[p, kk, :] = np.nan
                 out_base_vel[p, kk, :] = np.nan
                 out_theta[p, kk, :] = np.nan
@@ -1049,9 +1120,9 @@ def rollout(
                 out_points[p, kk] = np.nan
 
 
-def _variant(tendons: bool, types: bool):
+def _variant(tendons: bool, types: bool, cpg: bool):
     # The flags are the variant's closure constants: numba types them as literals in the
-    # call below, so `rollout` and everything it calls compile once per pair, with the
+    # call below, so `rollout` and everything it calls compile once per triple, with the
     # branches of the features that are off pruned; the cache keeps each pair apart.
     @njit(cache=True, error_model=ERROR_MODEL)
     def rollout_variant(
@@ -1087,6 +1158,12 @@ def _variant(tendons: bool, types: bool):
         out_angle_range,
         out_ok,
         out_step_oscillation,
+        cpg_pairs,
+        cpg_nodes,
+        cpg_edges,
+        cpg_state,
+        out_osc,
+        stim_in,
     ):
         rollout(
             links,
@@ -1121,21 +1198,30 @@ def _variant(tendons: bool, types: bool):
             out_angle_range,
             out_ok,
             out_step_oscillation,
+            cpg_pairs,
+            cpg_nodes,
+            cpg_edges,
+            cpg_state,
+            out_osc,
+            stim_in,
             tendons,
             types,
+            cpg,
         )
 
     return rollout_variant
 
 
 _VARIANTS = {
-    (tendons, types): _variant(tendons, types)
+    (tendons, types, cpg): _variant(tendons, types, cpg)
     for tendons in (False, True)
     for types in (False, True)
+    for cpg in (False, True)
 }
 
 
-def specialised_rollout(tendons: bool, types: bool):
-    """The `rollout` compiled for muscle-tendon units (``tendons``) and slow and fast fibres
-    (``types``) on or off: same arguments as `rollout` but these two."""
-    return _VARIANTS[bool(tendons), bool(types)]
+def specialised_rollout(tendons: bool, types: bool, cpg: bool = False):
+    """The `rollout` compiled for muscle-tendon units (``tendons``), slow and fast fibres
+    (``types``) and the CPG (``cpg``) on or off: same arguments as `rollout` but these
+    three."""
+    return _VARIANTS[bool(tendons), bool(types), bool(cpg)]

@@ -85,6 +85,8 @@ from salamuscle.model.tendon import unit_side_kernel
 from salamuscle.model.wave import joint_wave_kernel
 
 MODE_MUSCLE, MODE_PRESCRIBED, MODE_PD, MODE_TORQUE = 0, 1, 2, 3
+# How `stimulate` stimulates (`salamuscle.engine.batch` packs the kind).
+STIM_BURSTS, STIM_TABLE, STIM_CPG, STIM_HELD = 0, 1, 2, 3
 JOINT_STIFFNESS, JOINT_DAMPING, JOINT_REST_LENGTH, JOINT_LIMIT, JOINT_LIMIT_STIFFNESS = range(5)
 JOINT_LIMIT_DAMPING = 5
 JOINT_ARMATURE = 6  # kg*m^2: a motor's rotor inertia seen through its gearbox
@@ -97,11 +99,14 @@ JOINT_COLUMNS = 7
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def stimulate(arena, lane, n_muscle_joints, stimulation, t_stim):
     """Stimulation (`STIM`) of every muscle at ``t_stim`` (s) minus the lane's time lag
-    (`L_LAG`). ``stimulation`` is (bursts?, onsets, duty, frequency, amplitude, table,
-    table_t0, table_dt): the reconstructed bursts, or the table (rows at ``table_t0`` + k
-    ``table_dt`` s) interpolated linearly."""
-    stim_bursts, onsets, duty, frequency, amplitude, table, table_t0, table_dt = stimulation
-    if stim_bursts:
+    (`L_LAG`). ``stimulation`` is (kind, onsets, duty, frequency, amplitude, table,
+    table_t0, table_dt): the reconstructed bursts (kind `STIM_BURSTS`), the table (rows at
+    ``table_t0`` + k ``table_dt`` s) interpolated linearly, or (`STIM_HELD`) the rows as
+    they were loaded."""
+    kind, onsets, duty, frequency, amplitude, table, table_t0, table_dt = stimulation
+    if kind == STIM_HELD:
+        return
+    if kind == STIM_BURSTS:
         for j in range(n_muscle_joints):
             duty_j = duty[j]
             for s in range(2):

@@ -329,5 +329,3 @@ class RecordedEMG:
         span = self.time[-1] - self.time[0] if duration is None else duration
         time, u = _grid_and(lambda t: self.at(self.time[0] + t, periodic), span, dt)
         return Stimulation(time, u)
-
-

@@ -250,6 +250,45 @@ def _joint_list(mask: np.ndarray) -> str:
     return "joints " + ", ".join(str(j) for j in found) if found.size else "no joint"
 
 
+def _drive_words(setup) -> str:
+    if setup.cpg is None:
+        return f"reconstructed EMG at {setup.frequency:g} Hz"
+    return f"the CPG's bursts (intrinsic frequency {setup.frequency:.4g} Hz)"
+
+
+def cpg_sections(setup, frequency: float, figures: dict) -> list[Section]:
+    """The CPG's section: its drive, gains and the frequency it beat at (as metrics.json
+    says them, `CPG.summary`), and its oscillators."""
+    if setup.cpg is None or "cpg" not in figures:
+        return []
+    s = setup.cpg.summary(frequency)
+    gains = setup.cpg.feedback_phase, setup.cpg.feedback_amplitude
+    feedback = (
+        "no feedback"
+        if not (np.any(gains[0]) or np.any(gains[1]))
+        else f"stretch feedback, phase gains {np.array2string(gains[0], precision=3)} rad/s "
+        f"and amplitude gains {np.array2string(gains[1], precision=3)}"
+    )
+    return [
+        Section(
+            "CPG",
+            notes=[
+                f"Drive {s['drive']:.4g}, turning {s['turning']:.4g}, intrinsic frequency "
+                f"{s['intrinsic_frequency_hz']:.4g} Hz; the oscillators beat at "
+                f"{s['frequency_hz']:.4g} Hz over the run's second half, the frequency the "
+                f"swim is analysed at; {feedback} (docs/model.md, 'The CPG').",
+            ],
+            figures=[
+                Figure(
+                    figures["cpg"],
+                    "The oscillators: bursts along the body, amplitudes, and each joint's lag "
+                    "behind the one before it against its phase bias.",
+                )
+            ],
+        )
+    ]
+
+
 def write_swim_report(
     setup,
     result,
@@ -258,14 +297,17 @@ def write_swim_report(
     movies: list[Path],
     path: Path,
     extra_sections: list[Section] = (),
+    frequency: float | None = None,
 ):
     """Write the report of one swim (`salamuscle.swim.run_swim` calls it);
-    ``extra_sections`` follow the first."""
+    ``extra_sections`` follow the first; ``frequency`` (Hz) is the one the swim was
+    analysed at (`salamuscle.swim.swimming_frequency`; default the setup's)."""
+    frequency = setup.frequency if frequency is None else frequency
     p = setup.params
     run = Section(
         "Run",
         notes=[
-            f"Robot {setup.robot.name}, reconstructed EMG at {setup.frequency:g} Hz, "
+            f"Robot {setup.robot.name}, {_drive_words(setup)}, "
             f"{setup.duration:g} s with steps of {setup.dt * 1e3:g} ms; analysed over "
             f"{result.window_start_s:g}-{result.window_end_s:g} s ({result.n_cycles} cycles). "
             f"Target: {setup.target.source}. Muscle parameters: {setup.params_source}.",
@@ -288,7 +330,8 @@ def write_swim_report(
         figures=[Figure(figures[k], CAPTIONS[k]) for k in ("working_zone", "energy")],
     )
     timing = timing_sections(result, figures["timing"])
-    sections = [run, *extra_sections, *timing, kinematics, muscles]
+    sections = [run, *extra_sections, *cpg_sections(setup, frequency, figures), *timing]
+    sections += [kinematics, muscles]
     gifs = [m for m in movies if m.suffix == ".gif"]
     if gifs:
         sections.append(

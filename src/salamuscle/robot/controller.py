@@ -66,7 +66,7 @@ def check_modules_drive(drive: Drive) -> None:
     if drive.mode != "muscle" or not isinstance(drive.stimulation, ReconstructedEMG):
         raise InputError(
             "the modules architecture computes muscles driven by the reconstructed EMG "
-            "(its bursts follow the broadcast phase); a recorded EMG, the PD and the "
+            "(its bursts follow the broadcast phase); a recorded EMG, a CPG, the PD and the "
             "passive modes run --architecture head."
         )
 

@@ -18,6 +18,7 @@ from numba import njit
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
+from salamuscle.model.cpg import CPG, muscle_stretch, oscillator_rates
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
 from salamuscle.model.energy import SLOW_FIBRE_FRACTION, UMBERGER_2010, metabolic_rate_kernel
 from salamuscle.model.fibres import (
@@ -54,6 +55,8 @@ ACTIVATION_UPDATES = ("exact", "euler")
 # How the muscles' torque is held over a period (docs/robot.md, "The head's muscle law").
 LAWS = ("implicit", "explicit")
 EXPLICIT_LIMIT = 2.0  # c T / I above which an explicit damper held over T diverges
+# The head integrates a CPG in Heun steps no longer than this (s), whatever its period.
+CPG_STEP = 2e-3
 
 
 def joint_inertia(robot: Robot, motor_armature: float = defaults.MOTOR_ARMATURE) -> np.ndarray:
@@ -108,7 +111,7 @@ class Drive:
         robot: Robot,
         mode: str = "muscle",
         params: MuscleParameters | None = None,
-        stimulation: ReconstructedEMG | RecordedEMG | None = None,
+        stimulation: ReconstructedEMG | RecordedEMG | CPG | None = None,
         *,
         wave: JointWave | None = None,
         pd_gains: tuple[float, float] = (2.0, 0.05),
@@ -166,14 +169,18 @@ class Drive:
         # The largest c T / I the muscles' damping reached so far, and at which joint: what
         # an explicit law's stability hangs on (the emulated run reports it).
         self.largest_damping_ratio = (0.0, 0)
+        self.cpg = HeadCPG(stimulation, robot, params) if isinstance(stimulation, CPG) else None
 
     def warm_up(self) -> None:
         """Run the cycle's computation once and forget it: its compiled code is loaded
         before the first real cycle, which would otherwise take tens of ms."""
         saved = self.activation.copy(), self.activation_fast.copy(), self.fibre.copy()
+        cpg_saved = None if self.cpg is None else self.cpg.saved()
         zeros = np.zeros(self.robot.n_joints)
         self.step(0.0, 1e-3, zeros, zeros)
         self.activation, self.activation_fast, self.fibre = saved
+        if self.cpg is not None:
+            self.cpg.restore(cpg_saved)
 
     def stimulation_at(self, time: float) -> np.ndarray:
         """The stimulation (n, 2) at ``time`` (s) of the run, the set's time lag applied:
@@ -181,6 +188,8 @@ class Drive:
         na = self.robot.n_joints
         if self.stimulation is None:
             return np.zeros((na, 2))
+        if self.cpg is not None:
+            return self.cpg.stimulation()
         t = np.array([time - float(self.params.time_lag[0])])
         if isinstance(self.stimulation, RecordedEMG):
             return self.stimulation.at(self.stimulation.time[0] + t, periodic=True)[0]
@@ -192,6 +201,8 @@ class Drive:
             return 0.0
         if isinstance(self.stimulation, RecordedEMG):
             return float(self.stimulation.u.max())
+        if isinstance(self.stimulation, CPG):
+            return 1.0  # its bursts are clipped to 1
         return float(self.stimulation.amplitude)
 
     def step(self, time: float, dt: float, theta: np.ndarray, theta_dot: np.ndarray) -> DriveOutput:
@@ -207,6 +218,8 @@ class Drive:
             target, rate = self.wave.angles_and_rates(time)
             torque = self.kp * (target[0] - theta) + self.kd * (rate[0] - theta_dot)
             return DriveOutput(torque, zeros, zeros, zeros, zeros, zeros, zeros)
+        if self.cpg is not None and self.mode == "muscle":
+            self.cpg.advance(time, theta)
         u = self.stimulation_at(time) if self.mode == "muscle" else zeros
         p = self.params
         types = p.has_fibre_types
@@ -242,6 +255,66 @@ class Drive:
         # records it.
         mixed = (1.0 - fast)[:, None] * self.activation + fast[:, None] * self.activation_fast
         return DriveOutput(torque, u, mixed, lengths, velocity, force, energy)
+
+
+class HeadCPG:
+    """A CPG (`salamuscle.model.cpg`) run by the head: its oscillators advanced to each
+    cycle's time by Heun steps of at most `CPG_STEP`, the stretch of the joint angles
+    measured that cycle held over them (the engine's stretch is the body's own state, one
+    step behind at most); the bursts delayed by the set's time lag as a phase, 2 pi nu lag,
+    as the engine delays them. The same rates (`oscillator_rates`) as `integrate`, and the
+    same scalar laws as the engine's lanes."""
+
+    def __init__(self, cpg: CPG, robot: Robot, params: MuscleParameters) -> None:
+        if cpg.n_joints != robot.n_joints:
+            raise InputError(f"the CPG has {cpg.n_joints} joints, the robot {robot.n_joints}.")
+        self.cpg = cpg
+        self.pairs, self.values = cpg.edges()
+        self.nodes = cpg.node_table()
+        self.state = cpg.initial_state()
+        self.time = 0.0
+        self.rest = robot.segment_lengths
+        self.r = params.r[0]
+        self.offset = self.nodes[:, 0] * float(params.time_lag[0])
+        self._f = np.empty_like(self.state)
+        self._g = np.empty_like(self.state)
+        # (time, phase and amplitude (N, 2)) after each cycle's advance: the run's record.
+        self.history: list[tuple[float, np.ndarray]] = []
+
+    def saved(self) -> tuple[np.ndarray, float, int]:
+        return self.state.copy(), self.time, len(self.history)
+
+    def restore(self, saved: tuple[np.ndarray, float, int]) -> None:
+        self.state, self.time = saved[0].copy(), saved[1]
+        del self.history[saved[2] :]
+
+    def advance(self, time: float, theta: np.ndarray) -> None:
+        """The oscillators from their last time to ``time`` (s), with the stretch of the
+        joint angles ``theta`` (rad); a time earlier than the last one restarts them."""
+        if time < self.time:
+            self.state, self.time = self.cpg.initial_state(), 0.0
+            self.history.clear()
+        span = time - self.time
+        if span <= 0.0:
+            self.history.append((time, self.state[:, :2].copy()))
+            return
+        xi = muscle_stretch(np.clip(theta, -3.0, 3.0), self.rest, self.r)
+        steps = max(1, math.ceil(span / CPG_STEP - 1e-9))
+        h = span / steps
+        a = self.cpg.convergence
+        for _ in range(steps):
+            oscillator_rates(self.state, self.pairs, self.values, self.nodes, xi, a, self._f)
+            predicted = self.state + h * self._f
+            oscillator_rates(predicted, self.pairs, self.values, self.nodes, xi, a, self._g)
+            self.state = self.state + 0.5 * h * (self._f + self._g)
+        self.time = time
+        self.history.append((time, self.state[:, :2].copy()))
+
+    def stimulation(self) -> np.ndarray:
+        """The bursts (n, 2) of the oscillators' current state."""
+        n = self.cpg.n_oscillators
+        theta = self.state[:, 0] - self.offset
+        return self.cpg.stimulation(theta.reshape(1, n), self.state[:, 1].reshape(1, n))[0]
 
 
 def implicit_torque(

@@ -296,4 +296,20 @@ def emulated_trajectory(
         # Not watched: the plant starts its integrator afresh at every control period.
         step_oscillation=np.full(ok.shape, np.nan),
         inputs=inputs,
+        oscillators=_oscillators(drive, grid),
     )
+
+
+def _oscillators(drive: Drive, grid: np.ndarray) -> np.ndarray | None:
+    """The head CPG's phases and amplitudes (1, T, N, 2) on ``grid``, interpolated linearly
+    between the cycles (and on from the last two past the last cycle: the oscillators beat
+    on); None without a CPG in the head."""
+    if drive.cpg is None or len(drive.cpg.history) < 2:
+        return None
+    times = np.array([t for t, _ in drive.cpg.history])
+    flat = np.array([state for _, state in drive.cpg.history]).reshape(times.size, -1)
+    out = np.stack([np.interp(grid, times, flat[:, c]) for c in range(flat.shape[1])], 1)
+    late = grid > times[-1]
+    rate = (flat[-1] - flat[-2]) / (times[-1] - times[-2])
+    out[late] = flat[-1] + (grid[late, None] - times[-1]) * rate
+    return out.reshape(grid.size, -1, 2)[None]
