@@ -4,14 +4,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
 
 def run(name: str, out: Path) -> subprocess.CompletedProcess:
+    return run_with(name, out)
+
+
+def run_with(name: str, out: Path, *options: str) -> subprocess.CompletedProcess:
     done = subprocess.run(
-        [sys.executable, str(EXAMPLES / name), str(out)], capture_output=True, text=True
+        [sys.executable, str(EXAMPLES / name), str(out), *options], capture_output=True, text=True
     )
     assert done.returncode == 0, done.stdout + done.stderr
     return done
@@ -37,3 +42,13 @@ def test_fit_and_swim(tmp_path):
 def test_tracked_points_to_target(tmp_path):
     run("tracked_points_to_target.py", tmp_path)
     assert (tmp_path / "kinematics" / "target.csv").exists()
+
+
+def test_train_policy(tmp_path):
+    done = run_with("train_policy.py", tmp_path, "--generations", "15")
+    rows = (tmp_path / "returns.csv").read_text().splitlines()[1:]
+    mean = [float(r.split(",")[1]) for r in rows]
+    # the return rises: the last generations' mean well above the first ones'
+    assert np.mean(mean[-3:]) > np.mean(mean[:3]) + 20.0
+    assert "constant drive 3.5" in done.stdout
+    assert (tmp_path / "returns.png").stat().st_size > 10_000

@@ -40,7 +40,8 @@ from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
 from salamuscle.model.morphology import Robot
 
 CHAIN = "chain"
-KEYS = {
+# The keys that take one number; then those that take lists, a word or a table.
+SCALAR_KEYS = (
     "frequency",
     "drive",
     "turning",
@@ -48,6 +49,9 @@ KEYS = {
     "body_coupling",
     "contralateral_coupling",
     "convergence",
+)
+KEYS = {
+    *SCALAR_KEYS,
     "feedback_phase",
     "feedback_amplitude",
     "start",
@@ -95,19 +99,7 @@ def cpg_from_table(
         mapping = DriveMapping(
             **{k: tomlfile.number(f"{where} [mapping]", k, v) for k, v in table.items()}
         )
-    scalars = {
-        k: tomlfile.number(where, k, data[k])
-        for k in (
-            "frequency",
-            "drive",
-            "turning",
-            "emg_wave_speed",
-            "body_coupling",
-            "contralateral_coupling",
-            "convergence",
-        )
-        if k in data
-    }
+    scalars = {k: tomlfile.number(where, k, data[k]) for k in SCALAR_KEYS if k in data}
     speed = scalars.get("emg_wave_speed", emg_wave_speed)
     nj = robot.n_joints
     gains = {

@@ -42,7 +42,7 @@ from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
 from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
-from salamuscle.robot.drive import Drive, DriveOutput
+from salamuscle.robot.drive import Drive, DriveOutput, low_pass_velocity
 from salamuscle.robot.link import Link
 from salamuscle.robot.protocol import LAYOUTS, signal_range
 from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
@@ -368,9 +368,9 @@ class Controller:
         if math.isnan(seen) or when <= seen:
             return
         raw = (angle - previous) / (when - seen)
-        tau = self.settings.velocity_filter_s
-        alpha = 1.0 if tau == 0 else (when - seen) / (tau + (when - seen))
-        self.velocity[j] += alpha * (raw - self.velocity[j])
+        self.velocity[j] = low_pass_velocity(
+            self.velocity[j], raw, when - seen, self.settings.velocity_filter_s
+        )
 
     def _write(self, torque: np.ndarray) -> None:
         s, link, codec = self.settings, self.link, self.codec

@@ -317,6 +317,15 @@ class HeadCPG:
         return self.cpg.stimulation(theta.reshape(1, n), self.state[:, 1].reshape(1, n))[0]
 
 
+def low_pass_velocity(velocity: float, raw: float, elapsed: float, tau: float) -> float:
+    """The joint velocity (rad/s) after one reading: the finite difference ``raw`` over
+    ``elapsed`` s blended into the last ``velocity`` by a first-order low-pass filter of
+    time constant ``tau`` (s; 0: the raw difference), the head's and the modules' one
+    filter."""
+    alpha = 1.0 if tau == 0 else elapsed / (tau + elapsed)
+    return velocity + alpha * (raw - velocity)
+
+
 def implicit_torque(
     torque: np.ndarray,
     damping: np.ndarray,

@@ -36,7 +36,7 @@ from salamuscle.model.emg import half_sine_burst_kernel
 from salamuscle.model.muscle import V_MAX_PER_L_OPT
 from salamuscle.robot import defaults
 from salamuscle.robot.controller import check_modules_drive
-from salamuscle.robot.drive import Drive, implicit_torque, muscle_cycle
+from salamuscle.robot.drive import Drive, implicit_torque, low_pass_velocity, muscle_cycle
 
 RATE_HZ = 1000.0  # a module's loop: the firmware rate of a joint module (issue 23)
 SILENCE_S = 0.1  # zero torque after this long without a broadcast
@@ -148,9 +148,9 @@ class ModuleFirmware:
         angle = float(angle)
         if self._angle is not None and math.isfinite(angle):
             raw = (angle - self._angle) / self.period
-            tau = self.velocity_filter_s
-            alpha = 1.0 if tau == 0 else self.period / (tau + self.period)
-            self.velocity += alpha * (raw - self.velocity)
+            self.velocity = low_pass_velocity(
+                self.velocity, raw, self.period, self.velocity_filter_s
+            )
         self._angle = angle
         u = self.stimulation_at(time)[None]
         theta, theta_dot = np.array([angle]), np.array([self.velocity])
