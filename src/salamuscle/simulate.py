@@ -111,7 +111,7 @@ class Trajectory:
     run makes an oscillation of the integrator, whose numbers are the step's, not the
     body's (docs/engine.md, "The force-velocity kink"). ``oscillators`` (P, T, N, 2): a
     CPG's oscillators' phase (rad) and amplitude where muscles were recorded (N = 2
-    n_actuated, i = 2 joint + side), None without a CPG.
+    n_actuated, i = 2 joint + side) at every record, None without a CPG.
     """
 
     time: np.ndarray
@@ -589,7 +589,7 @@ def simulate(
         ok=out["ok"],
         step_oscillation=out["step_oscillation"],
         inputs=inputs,
-        oscillators=out["osc"] if oscillators.on and record_muscles else None,
+        oscillators=out["osc"] if oscillators.on else None,
     )
 
 
@@ -698,8 +698,8 @@ class EngineCall:
         values at the end): every ``record_every`` steps and the
         last, by name (``time`` in s from the start). The muscles' records, and without
         ``record_torques`` the torques', have zero time length. With a CPG, its
-        oscillators start from ``cpg_state`` (P, N, 3), left there at the end; they are
-        recorded (``osc``) with the muscles. With the held stimulation,
+        oscillators start from ``cpg_state`` (P, N, 3), left there at the end; their phase
+        and amplitude are recorded (``osc``) at every record. With the held stimulation,
         ``held_stimulation`` (P, n_actuated, 2) stimulates the muscles over the call."""
         n_sets, na = self.muscles.shape[:2]
         nj = self.joints.shape[0]
@@ -730,7 +730,7 @@ class EngineCall:
             "step_oscillation": np.zeros(n_sets),
         }
         n_osc = 0 if self.cpg_nodes is None else self.cpg_nodes.shape[1]
-        out["osc"] = np.zeros((n_sets, tm if self.cpg else 0, n_osc, 2))
+        out["osc"] = np.zeros((n_sets, n_rec if self.cpg else 0, n_osc, 2))
         if self.cpg and cpg_state is None:
             raise InputError("an engine call with a CPG needs its oscillators' state.")
         out["cpg_state"] = np.zeros((n_sets, 0, 3)) if cpg_state is None else cpg_state

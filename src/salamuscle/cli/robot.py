@@ -124,8 +124,8 @@ def _drive(
     ``law`` and the joints' inertia (``motor_armature`` and the modules) as `Drive` takes
     them. A ``cpg`` (`CHAIN` or a CPG file) replaces the EMG, built with the set's EMG wave
     speed."""
-    from salamuscle.io.cpg_file import load_cpg
-    from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
+    from salamuscle.io.cpg_file import cpg_from_table, load_cpg
+    from salamuscle.io.parameter_file import fitted_cpg, fitted_emg_wave_speed, load_parameters
     from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
     from salamuscle.model.target import thesis_target
     from salamuscle.robot.drive import Drive, joint_inertia
@@ -135,8 +135,12 @@ def _drive(
     fitted_with = None if lag_deg is not None else fitted_emg_wave_speed(params)
     if cpg is not None and recorded is not None:
         raise InputError("give --cpg or --recorded, not both.")
+    fitted = fitted_cpg(params) if cpg is None and recorded is None and lag_deg is None else None
     if cpg is not None:
         stimulation = load_cpg(cpg, robot, frequency, fitted_emg_wave_speed(params))
+    elif fitted is not None:  # the set was fitted on a CPG: the head runs that one
+        speed = fitted_emg_wave_speed(params)
+        stimulation = cpg_from_table(fitted, robot, frequency, speed, f"{params} [cpg]")
     elif recorded is not None:
         stimulation = RecordedEMG.from_csv(recorded, n_joints=robot.n_joints)
     elif fitted_with is not None:

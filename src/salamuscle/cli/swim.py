@@ -94,8 +94,8 @@ def swim(
     """Swim the robot with virtual muscles and compare its gait with the salamander's."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
-    from salamuscle.io.cpg_file import load_cpg
-    from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
+    from salamuscle.io.cpg_file import cpg_from_table, load_cpg
+    from salamuscle.io.parameter_file import fitted_cpg, fitted_emg_wave_speed, load_parameters
     from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
     from salamuscle.model.target import target_from_csv
     from salamuscle.swim import prepare_swim, run_swim
@@ -105,7 +105,11 @@ def swim(
     if emg_wave_speed is None:
         fitted_with = fitted_emg_wave_speed(params) if params else None
         emg_wave_speed = DEFAULT_EMG_WAVE_SPEED if fitted_with is None else fitted_with
-    oscillators = None if cpg is None else load_cpg(cpg, body, frequency, emg_wave_speed)
+    fitted = fitted_cpg(params) if params and cpg is None else None
+    if fitted is not None:  # the set was fitted on a CPG: swim it on that one
+        oscillators = cpg_from_table(fitted, body, frequency, emg_wave_speed, f"{params} [cpg]")
+    else:
+        oscillators = None if cpg is None else load_cpg(cpg, body, frequency, emg_wave_speed)
     setup = prepare_swim(
         body,
         muscles,

@@ -18,6 +18,8 @@ from salamuscle.fitting.timing_objective import (
     published_reference,
     timing_distance,
 )
+from salamuscle.io.cpg_file import cpg_from_table
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED, ReconstructedEMG, check_emg_wave_speed
 from salamuscle.model.joint import check_moment_arm, muscle_lengths
 from salamuscle.model.morphology import Robot
@@ -110,6 +112,11 @@ class Objective:
                 f"the space is for {self.space.n_joints} joints, the robot has "
                 f"{self.robot.n_joints}."
             )
+        if self.space.cpg is not None and self.timing_weight > 0:
+            raise InputError(
+                f"space {self.space.name!r} drives its sets with a CPG, whose stimulation a "
+                "fit does not record: the timing term needs the reconstructed EMG."
+            )
         if self.space.tendon_ratio is not None and self.integrator == "extrapolated":
             raise InputError(
                 f"space {self.space.name!r} opens tendons, which need integrator 'bdf2' or "
@@ -123,9 +130,20 @@ class Objective:
     def frequency(self) -> float:
         return self.space.frequency
 
-    def simulate(self, params: MuscleParameters, **options):
-        """The trajectory every evaluation rests on (options pass to `simulate`)."""
+    def cpgs(self, tables: list[dict]) -> list[CPG]:
+        """The CPGs of a CPG space's sets, from their tables (`ParameterSpace.cpg_tables`),
+        as a CPG file with those keys builds them."""
+        where = f"space {self.space.name!r}"
+        return [
+            cpg_from_table(t, self.robot, self.frequency, self.emg_wave_speed, where)
+            for t in tables
+        ]
+
+    def simulate(self, params: MuscleParameters, cpg_tables: list[dict] | None = None, **options):
+        """The trajectory every evaluation rests on: the reconstructed EMG, or each set's CPG
+        of ``cpg_tables`` (options pass to `simulate`)."""
         emg = ReconstructedEMG.for_robot(self.robot, self.emg_wave_speed, frequency=self.frequency)
+        drive = emg if cpg_tables is None else self.cpgs(cpg_tables)
         settings = {
             "dt": self.dt,
             "integrator": self.integrator,
@@ -137,16 +155,19 @@ class Objective:
             "motor_armature": self.motor_armature,
             "energy_model": "umberger2010" if self.fitness != "inverse-error" else None,
         } | options
-        return simulate(self.robot, params, emg, self.duration, **settings)
+        return simulate(self.robot, params, drive, self.duration, **settings)
 
     def evaluate(self, unit: np.ndarray) -> Evaluation:
         """Score the unit-box points (P, D) in one engine call."""
-        traj = self.simulate(self.space.decode(unit))
+        traj = self.simulate(self.space.decode(unit), self.space.cpg_tables(unit))
         return self.score(traj)
 
     def score(self, traj) -> Evaluation:
         """The evaluation of a simulated batch."""
-        error = analysis.trajectory_error(traj, self.target, self.transient, self.frequency)
+        if traj.oscillators is None:
+            error = analysis.trajectory_error(traj, self.target, self.transient, self.frequency)
+        else:  # each set's CPG beats at its own frequency, and a swim is scored there
+            error = np.array([self._cpg_error(traj, p) for p in range(traj.n_sets)])
         window = analysis.analysis_window(traj.time, self.frequency, self.transient)
         centroid = traj.points[:, window].mean(axis=2)
         distance = np.linalg.norm(centroid[:, -1] - centroid[:, 0], axis=-1)
@@ -172,6 +193,13 @@ class Objective:
                 fitness = distance / (penalised * energy)
         fitness = np.where(traj.ok & ~traj.rang & np.isfinite(fitness), fitness, 0.0)
         return Evaluation(fitness, error, distance, energy, traj.stop_time, shortest, timing)
+
+    def _cpg_error(self, traj, p: int) -> float:
+        beat = traj.oscillator_frequency[p]
+        if not (np.isfinite(beat) and beat > 0 and traj.ok[p]):
+            return np.inf
+        one = traj.select(p)
+        return float(analysis.trajectory_error(one, self.target, self.transient, beat)[0])
 
     def onsets(self, traj) -> np.ndarray:
         """Each set's left-muscle onsets after the unit's longest length (cycles, (P, n);

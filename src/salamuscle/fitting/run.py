@@ -160,9 +160,11 @@ class FitConfig:
         timing study swim). ``built`` is this configuration's `build`, if the caller has
         it already."""
         space, objective = self.build() if built is None else built
+        unit = np.asarray(best_unit, dtype=float)[None]
+        tables = space.cpg_tables(unit)
         return prepare_swim(
             objective.robot,
-            space.decode(np.asarray(best_unit, dtype=float)[None]),
+            space.decode(unit),
             self.frequency,
             self.duration,
             water=objective.water,
@@ -174,6 +176,7 @@ class FitConfig:
             moment_arm=objective.moment_arm,
             emg_wave_speed=objective.emg_wave_speed,
             motor_armature=objective.motor_armature,
+            cpg=None if tables is None else objective.cpgs(tables)[0],
         )
 
 
@@ -363,10 +366,18 @@ def export_parameters(store: RunStore, name: str, path: str | Path) -> Path:
         raise InputError(f"run {name!r} has no finished iteration yet.")
     config = FitConfig.from_dict(record.config)
     params = best_parameters(config, record.best_unit)
+    space, _ = config.build()
+    tables = space.cpg_tables(np.asarray(record.best_unit, dtype=float)[None])
     comment = (
         f"best parameters of run {name} after {record.iterations} iterations "
         f"(fitness {record.best_fitness:.6g}); robot {config.robot}"
         f"{'' if config.tail else ' without tail'}, space {config.space}, "
         f"{config.frequency:g} Hz, EMG wave {config.emg_wave_speed:g} BL/cycle"
     )
-    return write_parameters(params, path, comment=comment, emg_wave_speed=config.emg_wave_speed)
+    return write_parameters(
+        params,
+        path,
+        comment=comment,
+        emg_wave_speed=config.emg_wave_speed,
+        cpg=None if tables is None else tables[0],
+    )

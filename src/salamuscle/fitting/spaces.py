@@ -12,8 +12,11 @@ one value along the body in a profile space: the joints' parallel tissue (fig. 6
 spring and a damper, scaled along the body by the weight profile (suffix ``+tissue``), and
 the muscles' tendon ratio (`salamuscle.model.tendon`, the same everywhere along the body; suffix
 ``+tendon``), and the share of fast fibres in two fibre populations (thesis 6.3.1, the
-same everywhere; suffix ``+fibres``). Suffixes combine: ``full+tissue+tendon``. Every
-space ends with the TimeLag dimension, the stimulation delay in [0, 1/f).
+same everywhere; suffix ``+fibres``). Suffixes combine: ``full+tissue+tendon``. Suffix
+``+cpg`` drives the muscles with the CPG (`salamuscle.model.cpg`) instead of the
+reconstructed EMG and opens its stretch-feedback gains (one phase and one amplitude gain
+for every joint) and the wave speed its phase biases are set by: each set swims its own
+CPG. Every space ends with the TimeLag dimension, the stimulation delay in [0, 1/f).
 
 The thesis' ranges are for the salamander robot (segments of 0.095 m, BL 1.105 m). For
 other robots they scale: l_opt by each joint's segment length (0.095 m -> d_j), r by the
@@ -50,6 +53,14 @@ TISSUE_DAMPING_RANGE = (0.0, 0.2)  # N*m*s/rad
 # The tendon ratio's range (a choice, docs/fitting.md): axial muscles end on short myosepta,
 # not on long tendons; at ratio 1 the shipped fit's head joints already stop moving.
 TENDON_RATIO_RANGE = (0.0, 1.0)
+# The CPG's open parameters under ``+cpg``, keys of the CPG file (`salamuscle.io.cpg_file`),
+# one value for the whole body. The gains span the study's (docs/cpg.md): past about
+# 10 rad/s the feedback can stall the chain; the wave speed spans the timing study's.
+CPG_RANGES = {
+    "feedback_phase": (-10.0, 10.0),  # rad/s per unit stretch
+    "feedback_amplitude": (-0.5, 0.5),  # per unit stretch
+    "emg_wave_speed": (0.7, 2.0),  # BL per cycle
+}
 
 
 @dataclass(frozen=True)
@@ -77,6 +88,7 @@ SUFFIXES = {
     "+tendon": {"tendon_ratio": TENDON_RATIO_RANGE},
     "+fibres": {"fast_fraction": (0.0, 1.0)},
 }
+CPG_SUFFIX = "+cpg"
 
 
 @dataclass(frozen=True)
@@ -104,6 +116,7 @@ class ParameterSpace:
     tissue_damping: tuple[np.ndarray, np.ndarray] | None = None
     tendon_ratio: tuple[np.ndarray, np.ndarray] | None = None
     fast_fraction: tuple[np.ndarray, np.ndarray] | None = None
+    cpg: dict[str, tuple[float, float]] | None = None
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -133,6 +146,16 @@ class ParameterSpace:
                 )
         if np.any(np.asarray(self.l_opt[0]) <= 0):
             raise InputError(f"space {self.name!r}: l_opt must stay above 0 m.")
+        for key, (low, high) in (self.cpg or {}).items():
+            if key not in CPG_RANGES:
+                raise InputError(
+                    f"space {self.name!r}: the CPG opens {', '.join(CPG_RANGES)}, not {key!r}."
+                )
+            if not (np.isfinite(low) and np.isfinite(high) and low <= high):
+                raise InputError(
+                    f"space {self.name!r}: the CPG's {key} range must be finite with "
+                    f"low <= high, got {low!r} to {high!r}."
+                )
         if self.kind == "profile" and (self.f_max_profile is None or self.r_profile is None):
             raise InputError(f"space {self.name!r}: a profile space needs both profiles.")
 
@@ -164,7 +187,7 @@ class ParameterSpace:
         else:
             names = [f"l_opt[{j}]" for j in joints] + ["f_max_profile", "r_profile"]
             names += [ext.key + ("_profile" if ext.by_weight else "") for ext in extensions]
-        return [*names, "time_lag"]
+        return [*names, *(f"cpg_{key}" for key in self.cpg or {}), "time_lag"]
 
     @property
     def dimension(self) -> int:
@@ -187,7 +210,10 @@ class ParameterSpace:
             scalars = [self.f_max, self.r, *extensions]
             low = np.concatenate([arr(self.l_opt[0]), [float(p[0]) for p in scalars]])
             high = np.concatenate([arr(self.l_opt[1]), [float(p[1]) for p in scalars]])
-        return np.append(low, 0.0), np.append(high, 1.0 / self.frequency)
+        cpg = list((self.cpg or {}).values())
+        low = np.concatenate([low, [p[0] for p in cpg], [0.0]])
+        high = np.concatenate([high, [p[1] for p in cpg], [1.0 / self.frequency]])
+        return low, high
 
     def to_physical(self, unit: np.ndarray) -> np.ndarray:
         """Unit-box points (P, D) to physical values (P, D); the time lag wraps into
@@ -226,6 +252,16 @@ class ParameterSpace:
             extensions["tendon_ratio"] = np.where(ratio < TENDON_RATIO_MIN, 0.0, ratio)
         return MuscleParameters(f_max, l_opt, r, phys[:, -1], **extensions)
 
+    def cpg_tables(self, unit: np.ndarray) -> list[dict] | None:
+        """Each unit-box point's CPG (P,) as the table of a CPG file (`salamuscle.io.cpg_file`),
+        None for a space that does not drive its sets with one."""
+        if self.cpg is None:
+            return None
+        phys = self.to_physical(unit)
+        k = len(self.cpg)
+        values = phys[:, -1 - k : -1]
+        return [dict(zip(self.cpg, map(float, row), strict=True)) for row in values]
+
 
 def _profile_at(robot: Robot, profile: np.ndarray) -> np.ndarray:
     """A salamander-robot joint profile at ``robot``'s joint positions (BL)."""
@@ -240,6 +276,11 @@ def thesis_space(name: str, robot: Robot, frequency: float = 1.0) -> ParameterSp
     ``robot`` at ``frequency`` Hz; with `SUFFIXES` (``+tissue``, ``+tendon``, ``+fibres``,
     in any order), the same space opening those extensions over their ranges."""
     key = name.lower()
+    if key.endswith(CPG_SUFFIX):
+        base = thesis_space(key.removesuffix(CPG_SUFFIX), robot, frequency)
+        if base.cpg is not None:
+            raise InputError(f"parameter space {name!r} names {CPG_SUFFIX} twice.")
+        return replace(base, name=base.name + CPG_SUFFIX, cpg=dict(CPG_RANGES))
     for suffix, ranges in SUFFIXES.items():
         if key.endswith(suffix):
             base = thesis_space(key.removesuffix(suffix), robot, frequency)
@@ -279,7 +320,7 @@ def thesis_space(name: str, robot: Robot, frequency: float = 1.0) -> ParameterSp
         )
     raise InputError(
         f"unknown parameter space {name!r}; choose full, full-restrain or profile (each "
-        f"optionally with {' and '.join(SUFFIXES)}) or a .toml file."
+        f"optionally with {', '.join(SUFFIXES)} and {CPG_SUFFIX}) or a .toml file."
     )
 
 

@@ -38,7 +38,7 @@ KEYS = {"f_max", "l_opt", "r", "time_lag"}
 OPTIONAL_KEYS = {"tissue_stiffness", "tissue_damping", "tendon_ratio", "fast_fraction"}
 # What the set was fitted with beside the muscles: the stimulation, which a swim or the
 # robot needs to drive the set as its fit did.
-STIMULATION_KEYS = {"emg_wave_speed"}
+STIMULATION_KEYS = {"emg_wave_speed", "cpg"}
 
 
 @dataclass(frozen=True)
@@ -140,6 +140,21 @@ def fitted_emg_wave_speed(spec: str | Path) -> float | None:
         raise InputError(f"{spec}: {error}") from None
 
 
+def fitted_cpg(spec: str | Path) -> dict | None:
+    """The CPG (a CPG file's table, `salamuscle.io.cpg_file`) that the parameter file
+    ``spec`` was fitted with, its ``[cpg]`` table; None where it has none (a named set, a
+    set fitted on the reconstructed EMG)."""
+    if str(spec) in NAMED_SETS:
+        return None
+    data = tomlfile.load(spec)
+    table = data.get("cpg")
+    if table is None:
+        return None
+    if not isinstance(table, dict):
+        raise InputError(f"{spec}: cpg must be a table of a CPG file's keys ([cpg]).")
+    return table
+
+
 def read_parameters(path: str | Path, n_joints: int) -> MuscleParameters:
     """One set of muscle parameters from ``path`` for a robot of ``n_joints`` joints;
     an unknown or missing key, a wrong count or a bad value is refused in one sentence."""
@@ -164,10 +179,12 @@ def write_parameters(
     set_index: int = 0,
     comment: str = "",
     emg_wave_speed: float | None = None,
+    cpg: dict | None = None,
 ) -> Path:
     """Write set ``set_index`` of ``params`` in the format `read_parameters` reads, with the
-    ``emg_wave_speed`` (BL per cycle) it was fitted with where given. Values are written
-    with 17 significant digits, so they read back exactly."""
+    ``emg_wave_speed`` (BL per cycle) it was fitted with where given, and the ``cpg`` it
+    was fitted with (numbers of a CPG file's keys) as its ``[cpg]`` table. Values are
+    written with 17 significant digits, so they read back exactly."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
 
@@ -193,5 +210,8 @@ def write_parameters(
     if emg_wave_speed is not None:
         speed = check_emg_wave_speed(emg_wave_speed)
         lines.append(f"emg_wave_speed = {speed:.17g}  # BL per cycle, the fit's EMG")
+    if cpg is not None:
+        lines += ["", "[cpg]  # the CPG the set was fitted with (a CPG file's keys)"]
+        lines += [f"{key} = {float(value):.17g}" for key, value in cpg.items()]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
