@@ -107,11 +107,15 @@ def test_the_engine_with_a_locked_chain_swims_the_reconstructed_emg():
     assert cpg.oscillator_frequency == pytest.approx([1.0], rel=1e-9)
 
 
-def _closed_loop(gains: float, n_sets: int = 2, duration: float = 2.0, **options):
+def _closed_loop(
+    gains: float, n_sets: int = 2, duration: float = 2.0, lead: float = 0.0, **options
+):
     params = MuscleParameters.uniform(ROBOT.n_joints, n_sets=n_sets)
     f_max = params.f_max * np.linspace(1.0, 0.4, n_sets)[:, None]
     params = replace(params, f_max=f_max)
-    cpg = CPG.for_robot(ROBOT, 1.0, feedback_phase=gains, feedback_amplitude=gains / 20)
+    cpg = CPG.for_robot(
+        ROBOT, 1.0, feedback_phase=gains, feedback_amplitude=gains / 20, feedback_lead=lead
+    )
     return simulate(ROBOT, params, cpg, duration, **options), cpg
 
 
@@ -129,21 +133,29 @@ def test_with_feedback_the_body_moves_the_oscillators():
     assert np.abs(traj.oscillators[0, -1, :, 0] - traj.oscillators[1, -1, :, 0]).max() > 1e-2
 
 
-def test_the_engines_oscillators_follow_scipys_integration_of_the_same_equations():
+@pytest.mark.parametrize("lead", [0.0, 0.1])
+def test_the_engines_oscillators_follow_scipys_integration_of_the_same_equations(lead):
     dt = 1e-3
-    traj, cpg = _closed_loop(5.0, n_sets=1, duration=3.0, dt=dt, record_interval=dt)
+    traj, cpg = _closed_loop(5.0, n_sets=1, duration=3.0, lead=lead, dt=dt, record_interval=dt)
     angles = traj.actuated_angles[0]
     spline = CubicSpline(traj.time, angles)
     d = ROBOT.segment_lengths[: ROBOT.n_joints]
     r = traj.params.r[0]
-    reference = integrate(cpg, 3.0, dt, stretch=lambda t: muscle_stretch(spline(t), d, r))
+    rate = spline.derivative()
+
+    def stretch(t):
+        return muscle_stretch(spline(t), d, r, rate(t), lead)
+
+    reference = integrate(cpg, 3.0, dt, stretch=stretch)
     phase_error = np.abs(traj.oscillators[0, :, :, 0] - reference.phase).max()
     amplitude_error = np.abs(traj.oscillators[0, :, :, 1] - reference.amplitude).max()
     # second order: about (omega dt)^2 of the phase a cycle
     assert phase_error < 2e-3
     assert amplitude_error < 1e-3
     # and the feedback did act: the oscillators left the open loop's phases
-    open_loop = integrate(replace(cpg, feedback_phase=None, feedback_amplitude=None), 3.0, dt)
+    open_loop = integrate(
+        replace(cpg, feedback_phase=None, feedback_amplitude=None, feedback_lead=None), 3.0, dt
+    )
     assert np.abs(open_loop.phase - reference.phase).max() > 20 * phase_error
 
 
@@ -251,7 +263,7 @@ def test_a_cpg_fit_exports_its_cpg_and_swims_its_own_error(tmp_path):
     assert fitted.returncode == 0, fitted.stderr
     assert cli("runs", "export", "c", "--store", store, "--out", exported).returncode == 0
     table = fitted_cpg(exported)
-    assert set(table) == {"feedback_phase", "feedback_amplitude", "emg_wave_speed"}
+    assert set(table) == {"feedback_phase", "feedback_amplitude", "feedback_lead", "emg_wave_speed"}
     swum = cli(
         "swim", "--params", exported, "--duration", "6", "--transient", "3",
         "--no-animation", "--no-step-check", "--out", tmp_path / "swim",

@@ -35,26 +35,33 @@ def test_without_feedback_the_heads_cpg_fires_the_engines_bursts():
 
 
 def test_with_feedback_the_heads_cpg_solves_the_same_equations():
-    cpg = CPG.for_robot(ROBOT, 1.0, feedback_phase=5.0, feedback_amplitude=0.25)
+    cpg = CPG.for_robot(ROBOT, 1.0, feedback_phase=5.0, feedback_amplitude=0.25, feedback_lead=0.1)
     drive = Drive(ROBOT, "muscle", PARAMS, cpg)
     period = 0.008
     times = period * np.arange(1, 376)
-    angles = 0.3 * np.sin(2 * np.pi * (times[:, None] - 0.1 * np.arange(8)))
-    for t, theta in zip(times, angles, strict=True):
-        drive.step(t, period, theta, np.zeros(8))
+    wave = 2 * np.pi * (times[:, None] - 0.1 * np.arange(8))
+    angles, rates = 0.3 * np.sin(wave), 0.6 * np.pi * np.cos(wave)
+    for t, theta, theta_dot in zip(times, angles, rates, strict=True):
+        drive.step(t, period, theta, theta_dot)
+
     # the head holds each cycle's measured stretch until the next: the same in scipy
-    held = interp1d(
-        np.concatenate([[0.0], times]),
-        np.concatenate([angles[:1], angles]),
-        kind="next",
-        axis=0,
-        bounds_error=False,
-        fill_value=(angles[0], angles[-1]),
-    )
+    def held(values):
+        return interp1d(
+            np.concatenate([[0.0], times]),
+            np.concatenate([values[:1], values]),
+            kind="next",
+            axis=0,
+            bounds_error=False,
+            fill_value=(values[0], values[-1]),
+        )
+
+    angle, rate = held(angles), held(rates)
     rest, r = ROBOT.segment_lengths, PARAMS.r[0]
-    reference = integrate(
-        cpg, times[-1], period, stretch=lambda t: muscle_stretch(held(t), rest, r)
-    )
+
+    def stretch(t):
+        return muscle_stretch(angle(t), rest, r, rate(t), 0.1)
+
+    reference = integrate(cpg, times[-1], period, stretch=stretch)
     np.testing.assert_allclose(drive.cpg.state[:, 0], reference.phase[-1], atol=2e-3)
     np.testing.assert_allclose(drive.cpg.state[:, 1], reference.amplitude[-1], atol=1e-3)
     open_loop = integrate(CPG.for_robot(ROBOT, 1.0), times[-1], period)

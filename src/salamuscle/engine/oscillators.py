@@ -18,7 +18,18 @@ from numba import njit
 
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, sin_cos_any
 from salamuscle.engine.forces import JOINT_REST_LENGTH
-from salamuscle.engine.lanes import ARM_R, BLOCK, L_LAG, LANES, START, STIM, THETA, at, lane_at
+from salamuscle.engine.lanes import (
+    ARM_R,
+    BLOCK,
+    L_LAG,
+    LANES,
+    START,
+    STIM,
+    THETA,
+    THETAD,
+    at,
+    lane_at,
+)
 from salamuscle.model.cpg import (
     amplitude_accel_kernel,
     burst_kernel,
@@ -34,14 +45,14 @@ O_THETA, O_R, O_RD = 0, 1, 2
 O_F_THETA, O_F_R, O_F_RD = 3, 4, 5
 O_P_THETA, O_P_R, O_P_RD = 6, 7, 8
 O_G_THETA, O_G_R, O_G_RD = 9, 10, 11
-O_NU, O_AMP, O_GAIN_PHASE, O_GAIN_AMP, O_OFFSET, O_STRETCH, O_COUPLING = range(12, 19)
-OSC_ROWS = 19
+O_NU, O_AMP, O_GAIN_PHASE, O_GAIN_AMP, O_OFFSET, O_STRETCH, O_COUPLING, O_LEAD = range(12, 20)
+OSC_ROWS = 20
 E_W, E_PHI = 0, 1
 EDGE_ROWS = 2
 # Columns of the engine's per-particle inputs: the nodes (P, N, `NODE_COLUMNS`), as
 # `CPG.node_table`; the state (P, N, 3), as `CPG.initial_state`.
-NODE_NU, NODE_AMP, NODE_GAIN_PHASE, NODE_GAIN_AMP = range(4)
-NODE_COLUMNS = 4
+NODE_NU, NODE_AMP, NODE_GAIN_PHASE, NODE_GAIN_AMP, NODE_LEAD = range(5)
+NODE_COLUMNS = 5
 
 
 @njit(inline="always")
@@ -66,6 +77,7 @@ def load_oscillators(osc, edge, lane, p_first, n_particles, nodes, edge_values, 
             osc[osc_at(O_AMP, i, n) + b] = nodes[p, i, NODE_AMP]
             osc[osc_at(O_GAIN_PHASE, i, n) + b] = nodes[p, i, NODE_GAIN_PHASE]
             osc[osc_at(O_GAIN_AMP, i, n) + b] = nodes[p, i, NODE_GAIN_AMP]
+            osc[osc_at(O_LEAD, i, n) + b] = nodes[p, i, NODE_LEAD]
             osc[osc_at(O_OFFSET, i, n) + b] = nodes[p, i, NODE_NU] * lane[lane_at(L_LAG) + b]
         for e in range(n_edges):
             edge[osc_at(E_W, e, n_edges) + b] = edge_values[p, e, 0]
@@ -88,14 +100,20 @@ def store_oscillators(osc, p_first, n_particles, state):
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def body_stretch(osc, n, arena, joints):
-    """Each muscle's stretch (`O_STRETCH`) at the body's state in slot START."""
+    """Each muscle's sensed stretch (`O_STRETCH`) at the body's state in slot START."""
     for j in range(n // 2):
         d = joints[j, JOINT_REST_LENGTH]
         for b in range(LANES):
             s, c = sin_cos_any(0.5 * arena[at(j + 1, THETA + START) + b])
-            left, right = stretch_kernel(s / c, d, arena[at(j + 1, ARM_R) + b])
+            left = stretch_kernel(
+                s / c,
+                arena[at(j + 1, THETAD + START) + b],
+                d,
+                arena[at(j + 1, ARM_R) + b],
+                osc[osc_at(O_LEAD, 2 * j, n) + b],
+            )
             osc[osc_at(O_STRETCH, 2 * j, n) + b] = left
-            osc[osc_at(O_STRETCH, 2 * j + 1, n) + b] = right
+            osc[osc_at(O_STRETCH, 2 * j + 1, n) + b] = -left
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)

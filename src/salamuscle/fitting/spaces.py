@@ -59,6 +59,7 @@ TENDON_RATIO_RANGE = (0.0, 1.0)
 CPG_RANGES = {
     "feedback_phase": (-10.0, 10.0),  # rad/s per unit stretch
     "feedback_amplitude": (-0.5, 0.5),  # per unit stretch
+    "feedback_lead": (0.0, 0.3),  # s: up to a 62 degree lead at 1 Hz
     "emg_wave_speed": (0.7, 2.0),  # BL per cycle
 }
 

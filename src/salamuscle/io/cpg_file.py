@@ -10,6 +10,7 @@
     convergence = 20.0            # 1/s, the amplitudes' rate a
     feedback_phase = 0.0          # rad/s per unit stretch: one value, or one per joint
     feedback_amplitude = 0.0      # per unit stretch: one value, or one per joint
+    feedback_lead = 0.0           # s: the sensed stretch is xi + lead dxi/dt; one or per joint
     start = "locked"              # "locked" (the EMG's phases and the drive's amplitude)
                                   # or "rest" (every phase 0, every amplitude 0)
     weights = [[...], ...]        # optional N x N (N = 2 joints): replaces the chain's
@@ -54,6 +55,7 @@ KEYS = {
     *SCALAR_KEYS,
     "feedback_phase",
     "feedback_amplitude",
+    "feedback_lead",
     "start",
     "weights",
     "phase_bias",
@@ -68,6 +70,7 @@ MAPPING_KEYS = {
     "high",
 }
 STARTS = ("locked", "rest")
+FEEDBACK_KEYS = ("feedback_phase", "feedback_amplitude", "feedback_lead")
 
 
 def load_cpg(
@@ -102,11 +105,7 @@ def cpg_from_table(
     scalars = {k: tomlfile.number(where, k, data[k]) for k in SCALAR_KEYS if k in data}
     speed = scalars.get("emg_wave_speed", emg_wave_speed)
     nj = robot.n_joints
-    gains = {
-        k: _gain(where, k, data[k], nj)
-        for k in ("feedback_phase", "feedback_amplitude")
-        if k in data
-    }
+    gains = {k: _gain(where, k, data[k], nj) for k in FEEDBACK_KEYS if k in data}
     options = {"mapping": mapping, **gains}
     for key in ("turning", "convergence"):
         if key in scalars:

@@ -30,7 +30,10 @@ term pulls a stretched muscle's oscillator towards its burst onset (theta = 0 mo
 with rate sigma_j xi_i (rad/s): stretch excites the stretched side, as the lamprey's edge
 cells excite the ipsilateral hemicord (Grillner et al., and the phase model of their
 forcing, Massarelli et al. 2016, J. Math. Neurosci. 6:6); the amplitude term raises the
-stretched side's burst by rho_j xi_i. Both are per joint.
+stretched side's burst by rho_j xi_i. Both are per joint. With a ``feedback_lead`` tau_j
+(s, default 0) the sensed stretch is xi + tau_j dxi/dt, a receptor that also senses the
+lengthening rate, as a muscle spindle's primary ending does: at frequency f its signal
+leads the length by atan(2 pi f tau_j).
 
 Turning: the left oscillators get the drive d + turning/2, the right d - turning/2, which
 sets their burst amplitudes R_i; their frequency follows the mean drive d, so that the
@@ -59,7 +62,12 @@ from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH, TWO_PI, sin_cos_any
 from salamuscle.model.emg import ReconstructedEMG, half_sine_burst_kernel
-from salamuscle.model.joint import muscle_lengths, muscle_lengths_kernel
+from salamuscle.model.joint import (
+    length_rate,
+    length_rate_kernel,
+    muscle_lengths,
+    muscle_lengths_kernel,
+)
 from salamuscle.model.morphology import Robot
 
 # Ijspeert et al. 2007 (table S1): the body oscillators' coupling weight (1/s) between
@@ -136,7 +144,8 @@ class CPG:
     of oscillator k on i; ``duty`` (n_joints,) each joint's burst length (cycles, in (0,
     1)); ``drive`` (>= 0) and ``turning`` (the left-right drive difference); ``mapping``
     the drive's laws; ``convergence`` a (1/s); ``feedback_phase`` sigma_j (rad/s) and
-    ``feedback_amplitude`` rho_j (per unit stretch), (n_joints,); ``initial_phase``
+    ``feedback_amplitude`` rho_j (per unit stretch) and ``feedback_lead`` tau_j (s, >= 0:
+    the sensed stretch xi + tau dxi/dt), (n_joints,); ``initial_phase``
     (N,, rad) and ``initial_amplitude`` (N,) the state at t = 0 (its rate 0). Build one
     with `CPG.for_robot`."""
 
@@ -150,6 +159,7 @@ class CPG:
     convergence: float = CONVERGENCE
     feedback_phase: np.ndarray | None = None
     feedback_amplitude: np.ndarray | None = None
+    feedback_lead: np.ndarray | None = None
     mapping: DriveMapping = field(default_factory=DriveMapping)
 
     def __post_init__(self) -> None:
@@ -178,7 +188,8 @@ class CPG:
         validation.at_least("the CPG's drive", self.drive, 0.0)
         validation.finite("the CPG's turning", self.turning)
         validation.positive("the CPG's convergence", self.convergence, " 1/s")
-        for name, unit in (("feedback_phase", " rad/s"), ("feedback_amplitude", "")):
+        gains = (("feedback_phase", " rad/s"), ("feedback_amplitude", ""), ("feedback_lead", " s"))
+        for name, unit in gains:
             raw = getattr(self, name)
             gain = validation.finite(f"the CPG's {name} gain", 0.0 if raw is None else raw, unit)
             if gain.ndim == 0:
@@ -189,6 +200,7 @@ class CPG:
                     f"got shape {gain.shape}."
                 )
             values[name] = gain
+        validation.at_least("the CPG's feedback lead", values["feedback_lead"], 0.0, " s")
         for name, value in values.items():
             value = np.array(value, dtype=float)
             value.setflags(write=False)
@@ -319,6 +331,7 @@ class CPG:
             "convergence_per_s": self.convergence,
             "feedback_phase_rad_s": self.feedback_phase.tolist(),
             "feedback_amplitude": self.feedback_amplitude.tolist(),
+            "feedback_lead_s": self.feedback_lead.tolist(),
         }
 
     def edges(self) -> tuple[np.ndarray, np.ndarray]:
@@ -330,8 +343,8 @@ class CPG:
         return pairs, values
 
     def node_table(self) -> np.ndarray:
-        """Per oscillator (N, 4): 2 pi nu_i (rad/s), R_i, sigma_j, rho_j (what the engine
-        and the robot load)."""
+        """Per oscillator (N, 5): 2 pi nu_i (rad/s), R_i, sigma_j, rho_j, tau_j (s) (what
+        the engine and the robot load)."""
         return node_tables(self, [self.drive], [self.turning])[0]
 
     def initial_state(self) -> np.ndarray:
@@ -356,16 +369,17 @@ class CPG:
 
 
 def node_tables(cpg: CPG, drive: ArrayLike, turning: ArrayLike) -> np.ndarray:
-    """`CPG.node_table` of ``cpg`` at each of P drives and turnings (P,): (P, N, 4), for a
+    """`CPG.node_table` of ``cpg`` at each of P drives and turnings (P,): (P, N, 5), for a
     batch whose copies are driven apart (a controller's actions)."""
     d = np.asarray(drive, dtype=float).reshape(-1, 1)
     t = np.asarray(turning, dtype=float).reshape(-1, 1)
     side = np.tile([0.5, -0.5], cpg.n_joints)
-    nodes = np.empty((d.shape[0], cpg.n_oscillators, 4))
+    nodes = np.empty((d.shape[0], cpg.n_oscillators, 5))
     nodes[:, :, 0] = TWO_PI * cpg.mapping.frequency(d)
     nodes[:, :, 1] = cpg.mapping.amplitude(d + side * t)
     nodes[:, :, 2] = np.repeat(cpg.feedback_phase, 2)
     nodes[:, :, 3] = np.repeat(cpg.feedback_amplitude, 2)
+    nodes[:, :, 4] = np.repeat(cpg.feedback_lead, 2)
     return nodes
 
 
@@ -405,10 +419,12 @@ def burst_kernel(theta, offset, duty, r):
 
 
 @njit(**_KERNEL)
-def stretch_kernel(tan_half, rest_length, r):
-    """The left and right muscles' stretch (l - d)/d at tan(theta/2) (> 0 stretched)."""
-    l_left, l_right = muscle_lengths_kernel(tan_half, rest_length, r)
-    return (l_left - rest_length) / rest_length, (l_right - rest_length) / rest_length
+def stretch_kernel(tan_half, theta_dot, rest_length, r, lead):
+    """The left muscle's sensed stretch xi + lead dxi/dt at tan(theta/2) and the joint's
+    rate ``theta_dot`` (rad/s), xi = (l - d)/d (> 0 stretched); the right's is minus it."""
+    l_left, _ = muscle_lengths_kernel(tan_half, rest_length, r)
+    rate = -length_rate_kernel(tan_half, r) * theta_dot  # dl_left/dt, m/s
+    return (l_left - rest_length + lead * rate) / rest_length
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -442,14 +458,23 @@ def _bursts_of(theta, r, duty, offset):
     return out
 
 
-def muscle_stretch(angles: ArrayLike, rest_length: ArrayLike, r: ArrayLike) -> np.ndarray:
-    """Stretch (..., N) of each oscillator's muscle at joint ``angles`` (..., n_joints, rad)
-    for joints of straight length ``rest_length`` (m) and width ``r`` (m), each
-    (n_joints,): the feedback's xi, (l - d)/d."""
+def muscle_stretch(
+    angles: ArrayLike,
+    rest_length: ArrayLike,
+    r: ArrayLike,
+    rates: ArrayLike | None = None,
+    lead: ArrayLike = 0.0,
+) -> np.ndarray:
+    """Sensed stretch (..., N) of each oscillator's muscle at joint ``angles`` (..., n_joints,
+    rad) and ``rates`` (rad/s; None: 0) for joints of straight length ``rest_length`` (m),
+    width ``r`` (m) and feedback ``lead`` (s), each (n_joints,): the feedback's xi + tau
+    dxi/dt, xi = (l - d)/d."""
     theta = np.asarray(angles, dtype=float)
     d = np.asarray(rest_length, dtype=float)
-    left, right = muscle_lengths(theta, d, r)
-    xi = np.stack([(left - d) / d, (right - d) / d], axis=-1)
+    left, _ = muscle_lengths(theta, d, r)
+    rate = 0.0 if rates is None else -length_rate(theta, r) * np.asarray(rates, dtype=float)
+    xi_left = (left - d + np.asarray(lead, dtype=float) * rate) / d
+    xi = np.stack([xi_left, -xi_left], axis=-1)
     return xi.reshape(*theta.shape[:-1], 2 * theta.shape[-1])
 
 

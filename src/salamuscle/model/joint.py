@@ -92,6 +92,12 @@ def _angle(theta: ArrayLike) -> np.ndarray:
     return theta
 
 
+def length_rate(theta: ArrayLike, r: ArrayLike) -> np.ndarray:
+    """dl_right/dtheta (m/rad) at joint angle ``theta`` (rad): r/2 sec^2(theta/2); the left
+    muscle's is minus it."""
+    return _length_rate(np.tan(0.5 * _angle(theta)), np.asarray(r, dtype=float))
+
+
 def muscle_lengths(theta: ArrayLike, d: ArrayLike, r: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Lengths (m) of the left and right muscle at joint angle ``theta`` (rad)."""
     theta = _angle(theta)

@@ -230,6 +230,30 @@ def write_cpg_study_page(study: dict, folder: Path) -> list[Path]:
                     ],
                 ),
                 Table(
+                    "The sensed stretch leading the length (xi + tau dxi/dt): timing",
+                    [
+                        "sigma (rad/s)",
+                        "tau (s)",
+                        "frequency (Hz)",
+                        "U (BL/s)",
+                        "error",
+                        "onsets after longest (cycles)",
+                        "timing distance (cycles)",
+                    ],
+                    [
+                        [
+                            r["gain_rad_s"],
+                            r["lead_s"],
+                            r["frequency_hz"],
+                            r["speed_bl_per_s"],
+                            r["error"],
+                            " ".join(f"{x:+.2f}" for x in r["onset_after_longest_cycles"]),
+                            r["timing_distance_cycles"],
+                        ]
+                        for r in feedback["leads"]
+                    ],
+                ),
+                Table(
                     "Twice the drag, against the steady swim",
                     [
                         "sigma (rad/s)",

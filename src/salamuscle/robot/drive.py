@@ -219,7 +219,7 @@ class Drive:
             torque = self.kp * (target[0] - theta) + self.kd * (rate[0] - theta_dot)
             return DriveOutput(torque, zeros, zeros, zeros, zeros, zeros, zeros)
         if self.cpg is not None and self.mode == "muscle":
-            self.cpg.advance(time, theta)
+            self.cpg.advance(time, theta, theta_dot)
         u = self.stimulation_at(time) if self.mode == "muscle" else zeros
         p = self.params
         types = p.has_fibre_types
@@ -288,9 +288,10 @@ class HeadCPG:
         self.state, self.time = saved[0].copy(), saved[1]
         del self.history[saved[2] :]
 
-    def advance(self, time: float, theta: np.ndarray) -> None:
-        """The oscillators from their last time to ``time`` (s), with the stretch of the
-        joint angles ``theta`` (rad); a time earlier than the last one restarts them."""
+    def advance(self, time: float, theta: np.ndarray, theta_dot: np.ndarray) -> None:
+        """The oscillators from their last time to ``time`` (s), with the sensed stretch of
+        the joint angles ``theta`` (rad) and rates ``theta_dot`` (rad/s); a time earlier
+        than the last one restarts them."""
         if time < self.time:
             self.state, self.time = self.cpg.initial_state(), 0.0
             self.history.clear()
@@ -298,7 +299,9 @@ class HeadCPG:
         if span <= 0.0:
             self.history.append((time, self.state[:, :2].copy()))
             return
-        xi = muscle_stretch(np.clip(theta, -3.0, 3.0), self.rest, self.r)
+        xi = muscle_stretch(
+            np.clip(theta, -3.0, 3.0), self.rest, self.r, theta_dot, self.cpg.feedback_lead
+        )
         steps = max(1, math.ceil(span / CPG_STEP - 1e-9))
         h = span / steps
         a = self.cpg.convergence

@@ -52,10 +52,13 @@ class CPGPlan:
     push_at: float = 6.0
     push_speed: float = 0.3
     drag_factor: float = 2.0
+    # The lead sweep: the sensed stretch xi + tau dxi/dt, tau (s) at each of these gains.
+    lead_gains: tuple[float, ...] = (-5.0, 5.0)
+    leads: tuple[float, ...] = (0.0, 0.15, 0.3)
 
     @classmethod
     def quick(cls) -> CPGPlan:
-        return cls((0.5, 1.0, 2.0), (-4.0, 0.0, 4.0), (0.0, 5.0), 9.0, 4.0, 4.0)
+        return cls((0.5, 1.0, 2.0), (-4.0, 0.0, 4.0), (0.0, 5.0), 9.0, 4.0, 4.0, leads=(0.0, 0.3))
 
 
 def _setup():
@@ -63,13 +66,16 @@ def _setup():
     return robot, default_set(robot, 1.0).parameters(robot)
 
 
-def _cpg(robot, frequency: float, gain: float = 0.0, turning: float = 0.0) -> CPG:
+def _cpg(
+    robot, frequency: float, gain: float = 0.0, turning: float = 0.0, lead: float = 0.0
+) -> CPG:
     return CPG.for_robot(
         robot,
         frequency,
         turning=turning,
         feedback_phase=gain,
         feedback_amplitude=AMPLITUDE_PER_PHASE * gain,
+        feedback_lead=lead,
     )
 
 
@@ -203,9 +209,23 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
         dense["amplitude_change"] = (
             dense["last_joint_amplitude_rad"] / light["last_joint_amplitude_rad"] - 1.0
         )
+    leads = []
+    for gain in plan.lead_gains:
+        for lead in plan.leads:
+            progress(f"feedback {gain:g} rad/s, lead {lead:g} s")
+            traj = simulate(robot, params, _cpg(robot, 1.0, gain, lead=lead), plan.duration)
+            gait = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
+            gait |= {"gain_rad_s": gain, "lead_s": lead}
+            gait["timing_distance_cycles"] = float(
+                timing_distance(
+                    np.array([gait["onset_after_longest_cycles"]]), positions, reference
+                )[0]
+            )
+            leads.append(gait)
     progress("the pushes")
     return {
         "steady": steady,
+        "leads": leads,
         "drag": drag,
         "push": push_recovery(plan, robot, params),
         "timing_reference": {
