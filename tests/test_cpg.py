@@ -273,3 +273,23 @@ def test_a_cpg_fit_exports_its_cpg_and_swims_its_own_error(tmp_path):
     assert metrics["run"]["cpg"]["feedback_phase_rad_s"] == [table["feedback_phase"]] * 8
     best = RunStore(store).run("c").best_evaluation["error"]
     assert metrics["error"] == pytest.approx(best, rel=1e-9)
+
+
+def test_a_cpg_fits_timing_is_the_timing_its_swim_measures():
+    """The timing term of a CPG set, from its recorded oscillators, against the swim's
+    analysis of the same run, from the stimulation the engine recorded."""
+    from salamuscle import analysis
+    from salamuscle.fitting.objective import Objective
+    from salamuscle.fitting.spaces import thesis_space
+    from salamuscle.model.target import thesis_target
+
+    params, _ = load_parameters("fitted", ROBOT)
+    cpg = CPG.for_robot(ROBOT, 1.0, feedback_phase=4.0, feedback_lead=0.1)
+    space = thesis_space("full+cpg", ROBOT)
+    objective = Objective(ROBOT, space, thesis_target(), duration=8.0, transient=4.0,
+                          timing_weight=1.0)  # fmt: skip
+    traj = simulate(ROBOT, params, cpg, 8.0)
+    beat = float(traj.oscillator_frequency[0])
+    assert abs(beat - 1.0) > 1e-3
+    swum = analysis.analyse(traj, transient=4.0, frequency=beat)[0].timing.onset_phase
+    np.testing.assert_allclose(objective.onsets(traj)[0], swum, atol=1e-9)

@@ -112,11 +112,6 @@ class Objective:
                 f"the space is for {self.space.n_joints} joints, the robot has "
                 f"{self.robot.n_joints}."
             )
-        if self.space.cpg is not None and self.timing_weight > 0:
-            raise InputError(
-                f"space {self.space.name!r} drives its sets with a CPG, whose stimulation a "
-                "fit does not record: the timing term needs the reconstructed EMG."
-            )
         if self.space.tendon_ratio is not None and self.integrator == "extrapolated":
             raise InputError(
                 f"space {self.space.name!r} opens tendons, which need integrator 'bdf2' or "
@@ -201,21 +196,40 @@ class Objective:
         one = traj.select(p)
         return float(analysis.trajectory_error(one, self.target, self.transient, beat)[0])
 
+    @staticmethod
+    def _stimulation(traj, p: int, window: np.ndarray, time: np.ndarray) -> np.ndarray:
+        """Set ``p``'s stimulation over ``window`` (T, n, 2): the EMG at t - its lag, or its
+        CPG's bursts at the recorded phases and amplitudes, delayed as the engine delays
+        them (2 pi nu lag)."""
+        lag = traj.params.time_lag[p]
+        if traj.oscillators is None:
+            return traj.inputs.stimulation.at(time - lag)
+        cpg = (
+            traj.inputs.stimulation[p]
+            if isinstance(traj.inputs.stimulation, tuple)
+            else (traj.inputs.stimulation)
+        )
+        osc = traj.oscillators[p, window]
+        offset = cpg.node_table()[:, 0] * lag
+        return cpg.stimulation(osc[:, :, 0] - offset, osc[:, :, 1])
+
     def onsets(self, traj) -> np.ndarray:
         """Each set's left-muscle onsets after the unit's longest length (cycles, (P, n);
         NaN where none, or for a set that failed), as a swim measures them
         (`salamuscle.analysis.activation_timing` over the window, the unit lengths from
         the joint geometry and the EMG its set was driven by)."""
-        f = self.frequency
-        window = analysis.analysis_window(traj.time, f, self.transient)
-        time = traj.time[window]
         params, n = traj.params, self.robot.n_joints
         rest = self.robot.segment_lengths[:n]
         out = np.full((traj.ok.size, n), np.nan)
+        beats = traj.oscillator_frequency
         for p in np.flatnonzero(traj.ok & ~traj.rang):
+            # a CPG's set is measured at the frequency it beat at, as its swim is
+            f = self.frequency if beats is None else float(beats[p])
+            window = analysis.analysis_window(traj.time, f, self.transient)
+            time = traj.time[window]
             theta = traj.actuated_angles[p, window]
             left, right = muscle_lengths(theta, rest, params.r[p])
-            u = traj.inputs.stimulation.at(time - params.time_lag[p])
+            u = self._stimulation(traj, p, window, time)
             timing = analysis.activation_timing(
                 time, np.stack([left, right], axis=-1), u, theta, self.robot.joint_positions_bl, f
             )
