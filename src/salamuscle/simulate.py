@@ -74,8 +74,9 @@ class SimulationInputs:
     @property
     def frequency(self) -> float | None:
         """The swimming frequency (Hz): the reconstructed EMG's, or the joint wave's in the
-        prescribed and PD modes; a CPG's mean intrinsic frequency (the locked chain's
-        without feedback; `Trajectory.oscillator_frequency` measures the run's); None for a
+        prescribed and PD modes; a CPG's intrinsic frequency (the locked chain's without
+        feedback; with one CPG per set their mean; `Trajectory.oscillator_frequency`
+        measures the run's); None for a
         recorded or sampled stimulation."""
         if self.mode == "muscle" and isinstance(self.stimulation, ReconstructedEMG | CPG):
             return float(self.stimulation.frequency)
@@ -110,8 +111,8 @@ class Trajectory:
     rate zigzagged at the step rate (NaN where not watched); `rang` flags the sets whose
     run makes an oscillation of the integrator, whose numbers are the step's, not the
     body's (docs/engine.md, "The force-velocity kink"). ``oscillators`` (P, T, N, 2): a
-    CPG's oscillators' phase (rad) and amplitude where muscles were recorded (N = 2
-    n_actuated, i = 2 joint + side) at every record, None without a CPG.
+    CPG's oscillators' phase (rad) and amplitude at every record (N = 2 n_actuated, i = 2
+    joint + side), None without a CPG.
     """
 
     time: np.ndarray

@@ -120,10 +120,10 @@ class SwimmerBatch:
         self._r = params.r[0]
         self.observation_size = 2 * nj + 5 + (2 * na if observe_muscles else 0)
         self._box = self._action_box()
-        # Each copy's feedback gains (n, N, 2: sigma, rho), the CPG's unless set.
-        self.feedback = np.zeros((self.n, 2 * na, 2))
+        # Each copy's feedback (n, N, 3: sigma, rho, lead), the CPG's unless set.
+        self.feedback = np.zeros((self.n, 2 * na, 3))
         if self.cpg is not None:
-            self.feedback[:] = self.cpg.node_table()[None, :, 2:4]
+            self.feedback[:] = self.cpg.node_table()[None, :, 2:5]
 
     def action_space(self) -> spaces.Box:
         """The action of one copy."""
@@ -178,7 +178,7 @@ class SwimmerBatch:
             self._held[:] = actions.reshape(self.n, self.n_actuated, 2)
         else:
             nodes = node_tables(self.cpg, actions[:, 0], actions[:, 1])
-            nodes[:, :, 2:4] = self.feedback
+            nodes[:, :, 2:5] = self.feedback
             self.call.cpg_nodes[:] = nodes
         x_before = self.q[:, 0].copy()
         out = self.call.run(

@@ -244,7 +244,7 @@ def push_recovery(plan: CPGPlan, robot, params) -> dict:
     gains = np.repeat(np.array(plan.gains, dtype=float), 2)
     n = gains.size
     batch = SwimmerBatch(n, robot, params, control="cpg")
-    feedback = np.zeros((n, batch.cpg.n_oscillators, 2))
+    feedback = np.zeros((n, batch.cpg.n_oscillators, 3))
     feedback[:, :, 0] = gains[:, None]
     feedback[:, :, 1] = AMPLITUDE_PER_PHASE * gains[:, None]
     batch.feedback[:] = feedback
