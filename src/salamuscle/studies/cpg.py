@@ -195,14 +195,7 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
         progress(f"feedback {gain:g} rad/s")
         for water, rows in ((base_water, steady), (heavy, drag)):
             traj = simulate(robot, params, _cpg(robot, 1.0, gain), plan.duration, water=water)
-            gait = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
-            gait["gain_rad_s"] = gain
-            gait["timing_distance_cycles"] = float(
-                timing_distance(
-                    np.array([gait["onset_after_longest_cycles"]]), positions, reference
-                )[0]
-            )
-            rows.append(gait)
+            rows.append(_timed_gait(traj, plan, positions, reference) | {"gain_rad_s": gain})
     for light, dense in zip(steady, drag, strict=True):
         dense["speed_change"] = dense["speed_bl_per_s"] / light["speed_bl_per_s"] - 1.0
         dense["frequency_change"] = dense["frequency_hz"] / light["frequency_hz"] - 1.0
@@ -214,14 +207,8 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
         for lead in plan.leads:
             progress(f"feedback {gain:g} rad/s, lead {lead:g} s")
             traj = simulate(robot, params, _cpg(robot, 1.0, gain, lead=lead), plan.duration)
-            gait = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
-            gait |= {"gain_rad_s": gain, "lead_s": lead}
-            gait["timing_distance_cycles"] = float(
-                timing_distance(
-                    np.array([gait["onset_after_longest_cycles"]]), positions, reference
-                )[0]
-            )
-            leads.append(gait)
+            gait = _timed_gait(traj, plan, positions, reference)
+            leads.append(gait | {"gain_rad_s": gain, "lead_s": lead})
     progress("the pushes")
     return {
         "steady": steady,
@@ -234,6 +221,15 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
             "source": reference.source,
         },
     }
+
+
+def _timed_gait(traj, plan: CPGPlan, positions, reference) -> dict:
+    """A CPG swim's gait at the frequency it beat at, with its timing distance (cycles) from
+    ``reference`` (`salamuscle.fitting.timing_objective`)."""
+    gait = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
+    onsets = np.array([gait["onset_after_longest_cycles"]])
+    gait["timing_distance_cycles"] = float(timing_distance(onsets, positions, reference)[0])
+    return gait
 
 
 def push_recovery(plan: CPGPlan, robot, params) -> dict:
