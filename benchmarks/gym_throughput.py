@@ -14,7 +14,7 @@ env_steps_per_second=X sync_env_steps_per_second=Y mujoco_env_steps_per_second=Z
 ratio_vs_sync=X/Y ratio_vs_mujoco=X/Z
 
     python benchmarks/gym_throughput.py [--envs 256] [--steps 200] [--control muscles|cpg]
-        [--sync-steps 10] [--repeats 3]
+        [--sync-steps 10] [--repeats 3] [--energy-weight 0.01]
 
 Each side is timed ``--repeats`` times and its fastest run counts (this machine's speed
 varies within minutes). An env step of the swimmer simulates half as long as one of
@@ -50,9 +50,15 @@ def main() -> None:
     parser.add_argument("--sync-steps", type=int, default=10)
     parser.add_argument("--control", choices=("muscles", "cpg"), default="muscles")
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument(
+        "--energy-weight",
+        type=float,
+        default=0.01,
+        help="the reward's energy weight; 0 skips the metabolic model (docs/envs.md)",
+    )
     args = parser.parse_args()
 
-    ours = SwimVectorEnv(args.envs, control=args.control)
+    ours = SwimVectorEnv(args.envs, control=args.control, energy_weight=args.energy_weight)
     ours.action_space.seed(1)
     actions = np.stack([ours.action_space.sample() for _ in range(args.steps)])
     _rate(ours, actions[:2], 1)  # compile
@@ -60,7 +66,10 @@ def main() -> None:
     period = ours.batch.period
 
     sync = gym.vector.SyncVectorEnv(
-        [lambda: SwimEnv(control=args.control) for _ in range(args.envs)]
+        [
+            lambda: SwimEnv(control=args.control, energy_weight=args.energy_weight)
+            for _ in range(args.envs)
+        ]
     )
     sync_rate = _rate(sync, actions[: args.sync_steps], args.repeats)
 
@@ -70,7 +79,7 @@ def main() -> None:
     mj_rate = _rate(mujoco, mj_actions, args.repeats)
     mj_period = mujoco.unwrapped.get_attr("dt")[0] if hasattr(mujoco, "get_attr") else 0.04
 
-    print(f"{args.envs} copies, control {args.control}")
+    print(f"{args.envs} copies, control {args.control}, energy weight {args.energy_weight:g}")
     print(
         f"salamuscle vector env: {rate:,.0f} env steps/s ({rate * period:,.0f} simulated s/s, "
         f"{period * 1e3:g} ms per step)"

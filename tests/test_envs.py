@@ -113,3 +113,12 @@ def test_an_action_outside_its_box_is_refused_in_one_sentence():
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(InputError, match="control must be one of"):
         SwimEnv(control="torque")
+
+
+def test_without_an_energy_term_the_reward_is_the_speed():
+    env = SwimEnv(control="cpg", energy_weight=0.0)
+    env.reset(seed=0)
+    for _ in range(5):
+        _, reward, _, _, info = env.step(np.array([3.5, 0.0], dtype=np.float32))
+    assert info["metabolic_power_w"] == 0.0  # the engine computed no metabolic rates
+    assert reward == info["speed_bl_per_s"]

@@ -18,7 +18,8 @@ CPG's feedback uses, plus 1).
 
 Reward: the snout tip's progress along +x over the period (BL/s) minus ``energy_weight``
 times the muscles' metabolic power per body mass (W/kg, `salamuscle.model.energy`'s
-Umberger 2010 model, the engine's).
+Umberger 2010 model, the engine's); with a weight of 0 the engine computes no metabolic
+rates, and ``info["metabolic_power_w"]`` is 0.
 
 An episode ends (terminated) when the body's state stops being finite, or when a joint has
 stayed beyond its mechanical stop for ``stop_hold`` s in a row; the registration truncates
@@ -89,10 +90,10 @@ class SwimmerBatch:
             raise InputError(f"the swimmer takes one parameter set, got {params.n_sets}.")
         self.control = control
         self.dt = float(validation.positive("dt", dt, " s"))
+        self.energy_weight = float(validation.at_least("energy weight", energy_weight, 0.0))
         period = float(validation.positive("control period", control_period, " s"))
         self.steps = max(1, round(period / self.dt))
         self.period = self.steps * self.dt
-        self.energy_weight = float(validation.at_least("energy weight", energy_weight, 0.0))
         self.stop_hold = float(validation.positive("stop hold", stop_hold, " s"))
         self.observe_muscles = bool(observe_muscles)
         self.cpg = None
@@ -100,8 +101,14 @@ class SwimmerBatch:
             self.cpg = CPG.for_robot(self.robot, 1.0) if cpg is None else cpg
         self.n = int(n)
         sets = params.select(np.zeros(self.n, dtype=int))
+        # Without an energy term the engine computes no metabolic rates (they cost 46 %).
         self.call, self._q_start, self._v_start, packed = simulate_inputs_for_muscles(
-            self.robot, sets, self.cpg, water=water, dt=self.dt
+            self.robot,
+            sets,
+            self.cpg,
+            water=water,
+            dt=self.dt,
+            energy_model="umberger2010" if self.energy_weight > 0 else None,
         )
         self._packed = packed
         self.body_length = self.robot.reference_length
