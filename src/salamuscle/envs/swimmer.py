@@ -42,7 +42,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.engine.batch import TORQUE_SWITCH
-from salamuscle.engine.oscillators import NODE_NU
 from salamuscle.io.parameter_file import default_set, load_parameters
 from salamuscle.model import morphology
 from salamuscle.model.cpg import CPG, node_tables
@@ -102,7 +101,7 @@ class SwimmerBatch:
         self.n = int(n)
         sets = params.select(np.zeros(self.n, dtype=int))
         # Without an energy term the engine computes no metabolic rates (they cost 46 %).
-        self.call, self._q_start, self._v_start, packed = simulate_inputs_for_muscles(
+        self.call, self.q, self.v, packed = simulate_inputs_for_muscles(
             self.robot,
             sets,
             self.cpg,
@@ -115,8 +114,6 @@ class SwimmerBatch:
         self.mass = self.robot.mass
         na, nj = self.robot.n_joints, self.call.joints.shape[0]
         self.n_actuated, self.n_joints = na, nj
-        self.q = self._q_start.copy()
-        self.v = self._v_start.copy()
         self.a = np.zeros((self.n, na, 2))
         self.osc = packed.state.copy()
         self.stop_run = np.zeros((self.n, nj))
@@ -240,13 +237,6 @@ class SwimmerBatch:
             parts.append(self._stretch.reshape(self.n, -1))
         obs = np.concatenate(parts, axis=1)
         return np.where(np.isfinite(obs), obs, 0.0).astype(np.float32)
-
-    @property
-    def frequency_of_drive(self) -> np.ndarray | None:
-        """The CPG copies' intrinsic frequency (Hz) under their last action."""
-        if self.cpg is None:
-            return None
-        return self.call.cpg_nodes[:, 0, NODE_NU] / (2 * np.pi)
 
 
 class SwimEnv(gym.Env):

@@ -373,18 +373,19 @@ def node_tables(cpg: CPG, drive: ArrayLike, turning: ArrayLike) -> np.ndarray:
     batch whose copies are driven apart (a controller's actions)."""
     d = np.asarray(drive, dtype=float).reshape(-1, 1)
     t = np.asarray(turning, dtype=float).reshape(-1, 1)
-    side = np.tile([0.5, -0.5], cpg.n_joints)
     nodes = np.empty((d.shape[0], cpg.n_oscillators, 5))
     nodes[:, :, 0] = TWO_PI * cpg.mapping.frequency(d)
-    nodes[:, :, 1] = cpg.mapping.amplitude(d + side * t)
+    nodes[:, :, 1] = cpg.mapping.amplitude(_side_drives(cpg.n_joints, d, t))
     nodes[:, :, 2] = np.repeat(cpg.feedback_phase, 2)
     nodes[:, :, 3] = np.repeat(cpg.feedback_amplitude, 2)
     nodes[:, :, 4] = np.repeat(cpg.feedback_lead, 2)
     return nodes
 
 
-def _side_drives(n_joints: int, drive: float, turning: float) -> np.ndarray:
-    return np.tile([drive + 0.5 * turning, drive - 0.5 * turning], n_joints)
+def _side_drives(n_joints: int, drive, turning) -> np.ndarray:
+    """Each oscillator's drive, left d + turning/2, right d - turning/2: (N,) for scalars,
+    (P, N) for (P, 1) columns."""
+    return drive + np.tile([0.5, -0.5], n_joints) * turning
 
 
 # The laws, once, as scalar kernels (inlined into the engine's loops over lanes).
