@@ -66,10 +66,15 @@ def _kill(process: subprocess.Popen) -> None:
 
 
 def _iterations(store_path: Path) -> int:
+    """Iterations stored so far: 0 while the campaign has made the file but not yet its
+    tables (sqlite creates the file on connecting)."""
     import sqlite3
 
     with sqlite3.connect(store_path) as db:
-        return db.execute("SELECT COUNT(*) FROM iterations").fetchone()[0]
+        try:
+            return db.execute("SELECT COUNT(*) FROM iterations").fetchone()[0]
+        except sqlite3.OperationalError:
+            return 0
 
 
 def test_a_campaign_survives_a_killed_worker(tmp_path):

@@ -95,7 +95,6 @@ def test_robot_emulate_takes_a_cpg_and_says_so(tmp_path):
     log = pd.read_parquet(out / "cycles.parquet")
     assert log["stimulation_right_1"].max() > 0.5
     refused = cli(
-        "robot", "emulate", "--architecture", "modules", "--params", "fitted", "--cpg", "chain",
-        "--out", tmp_path / "m",
+        "robot", "emulate", "--architecture", "modules", "--mode", "pd", "--out", tmp_path / "m",
     )  # fmt: skip
-    assert refused.returncode == 2 and "a CPG" in refused.stderr
+    assert refused.returncode == 2 and "the PD and the passive modes" in refused.stderr

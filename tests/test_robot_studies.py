@@ -33,6 +33,12 @@ def test_a_small_study_writes_its_report(tmp_path):
     assert module_faults["20 % of broadcasts lost"]["error_ratio"] < 1.25
     assert module_faults["90 % of broadcasts lost"]["silent_module_ticks"] > 0
     assert module_faults["module 4 dies at 3 s"]["stop_reason"] is None
+    cpg = data["module_cpg"]
+    assert all(r["error_ratio"] < 1.25 and r["stable"] for r in cpg["runs"])
+    assert all(r["locking_error_cycles"] < 0.02 for r in cpg["runs"] + cpg["faults"])
+    cpg_faults = {r["fault"]: r for r in cpg["faults"]}
+    assert cpg_faults["90 % of oscillator frames lost"]["error_ratio"] < 1.25
+    assert cpg_faults["module 4 dies at 3 s"]["stop_reason"] is None
     html = page.read_text()
     assert html.count("data:image/png") == 4
     with pytest.raises(InputError, match="already holds a robot study"):

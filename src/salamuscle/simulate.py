@@ -237,6 +237,14 @@ class Trajectory:
         span = self.time[-1] - self.time[half]
         return (phase[:, -1] - phase[:, 0]).mean(axis=1) / (2 * math.pi * span)
 
+    def beat_frequency(self, default: float) -> float:
+        """The frequency (Hz) set 0 is analysed at: its CPG's beat over the run's second
+        half, or ``default`` (the EMG's) without recorded oscillators."""
+        beat = self.oscillator_frequency
+        if beat is None:
+            return float(default)
+        return float(validation.positive("the CPG's frequency", beat[0], " Hz"))
+
     def table(self, set_index: int = 0):
         """Set ``set_index``'s recorded time series as a `pandas.DataFrame`, one row per
         instant: ``time_s``, the head's pose, every joint angle, and per muscle its

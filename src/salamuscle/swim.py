@@ -321,9 +321,7 @@ def analyse_swim(
 def swimming_frequency(setup: SwimSetup, traj: Trajectory) -> float:
     """The frequency (Hz) the swim is analysed at: the EMG's, or the one set 0's CPG beat
     at over the run's second half (its intrinsic one unless feedback moved it)."""
-    if setup.cpg is None or traj.oscillator_frequency is None:
-        return setup.frequency
-    return float(validation.positive("the CPG's frequency", traj.oscillator_frequency[0], " Hz"))
+    return setup.frequency if setup.cpg is None else traj.beat_frequency(setup.frequency)
 
 
 def _write_results(

@@ -74,7 +74,8 @@ ArchitectureOption = Annotated[
     str,
     typer.Option(
         help="head (the head computes the muscles, sends torques) or modules (it sends the "
-        "stimulation phase; each module computes its own muscles, docs/robot.md)."
+        "stimulation phase, or a CPG's drive; each module computes its own muscles, and its "
+        "joint's oscillators with its neighbours', docs/robot.md)."
     ),
 ]
 TorqueLimitOption = Annotated[float, typer.Option(help="Torque clamp of every joint (N*m).")]
@@ -90,8 +91,9 @@ CPGOption = Annotated[
     str | None,
     typer.Option(
         "--cpg",
-        help="Stimulate the muscles with a CPG the head runs, fed back the measured angles: "
-        "'chain' or a CPG file (as swim --cpg; docs/formats.md); the head architecture.",
+        help="Stimulate the muscles with a CPG fed back the measured angles, run by the head "
+        "or, with --architecture modules, in the modules: 'chain' or a CPG file (as swim "
+        "--cpg; docs/formats.md).",
     ),
 ]
 LogOption = Annotated[Path | None, typer.Option("--log", help="Cycle log file (.parquet or .csv).")]
@@ -357,8 +359,18 @@ def robot_emulate(
     ] = None,
     lost_replies: Annotated[float, typer.Option(help="Probability a reply is lost.")] = 0.0,
     lost_broadcasts: Annotated[
-        float, typer.Option(help="Probability a module misses a stimulation broadcast.")
+        float, typer.Option(help="Probability a module misses a stimulation or drive broadcast.")
     ] = 0.0,
+    lost_states: Annotated[
+        float,
+        typer.Option(help="Probability a module misses a neighbour's oscillator frame (a CPG)."),
+    ] = 0.0,
+    state_period: Annotated[
+        float,
+        typer.Option(
+            help="How often each module running a CPG sends its oscillators to its neighbours (s)."
+        ),
+    ] = defaults.STATE_PERIOD_S,
     late_replies: Annotated[float, typer.Option(help="Extra delay of every reply (s).")] = 0.0,
     dead_module: Annotated[
         list[str] | None, typer.Option(help="ID@SECONDS: that module dies then (repeatable).")
@@ -403,6 +415,7 @@ def robot_emulate(
     faults = Faults(
         lost_reply_probability=lost_replies,
         lost_broadcast_probability=lost_broadcasts,
+        lost_state_probability=lost_states,
         late_reply_s=late_replies,
         dead_modules=_dead_modules(dead_module or []),
         flood_frames_per_s=flood,
@@ -443,6 +456,7 @@ def robot_emulate(
                 faults=faults,
                 clock=clock,
                 motor_armature=armature,
+                state_period_s=state_period,
                 should_stop=announce,
                 on_start=lambda emulator: holder.update(emulator=emulator),
                 notify=_notify,

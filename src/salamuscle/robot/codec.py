@@ -38,13 +38,15 @@ class Frame:
     ``value``: rad, rad/s or N*m (None for requests and acknowledges); ``ack``: for a torque
     command, whether it asks for an acknowledge (None otherwise); ``sequence``: the cycle
     number of a position request, or of the request a position reply answers (None
-    otherwise)."""
+    otherwise); ``extra``: a frame's further values, in its layout's order (the turning
+    of a drive broadcast; the right phase and both amplitudes of an oscillator state)."""
 
     kind: str
     module: int
     value: float | None = None
     ack: bool | None = None
     sequence: int | None = None
+    extra: tuple[float, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -55,7 +57,8 @@ class _Spec:
     layout: Layout
     message: Message
     ranges: dict[str, tuple[float, float]]  # signal name -> allowed values, DBC units
-    scale: float | None  # counts per physical unit
+    scales: tuple[float, ...]  # counts per physical unit of each value, in layout order
+    wraps: tuple[bool, ...]  # whether each value is a phase, taken modulo 1 when sent
 
 
 class Codec:
@@ -82,15 +85,23 @@ class Codec:
             except KeyError:  # an optional frame this DBC lacks (`read_dbc` checked)
                 continue
             ranges = {s: signal_range(message.get_signal_by_name(s)) for s in layout.signals}
-            scale = None if layout.scale is None else getattr(config.protocol, layout.scale)
-            if layout.value is not None and layout.scale is None:  # the whole range per unit
-                low, high = ranges[layout.value]
-                scale = high - low + 1
-            self._specs[kind] = _Spec(kind, layout, message, ranges, scale)
+            scales = []
+            for signal, scale, _ in layout.values:
+                if scale is None:  # the whole range per unit: a phase
+                    low, high = ranges[signal]
+                    scale = high - low + 1
+                elif isinstance(scale, str):
+                    scale = getattr(config.protocol, scale)
+                scales.append(float(scale))
+            wraps = [scale is None for _, scale, _ in layout.values]
+            self._specs[kind] = _Spec(kind, layout, message, ranges, tuple(scales), tuple(wraps))
         self._by_id = {spec.message.frame_id: spec for spec in self._specs.values()}
         # How many cycle numbers a position request can carry: the head's run modulo this.
         request = self._specs["position_request"]
         self.sequences = int(request.ranges[request.layout.sequence][1]) + 1
+        # How many drive broadcasts an oscillator frame's sync tells apart.
+        state = self._specs.get("oscillator_state")
+        self.syncs = 1 if state is None else int(state.ranges[state.layout.sequence][1]) + 1
 
     # Frames the head sends.
     def position_request(self, dst: int, sequence: int = 0) -> can.Message:
@@ -115,17 +126,31 @@ class Codec:
         """The stimulation's phase, ``phase_cycles`` (taken modulo 1), to every module, in
         the head's period ``sequence``: the modules architecture's one frame a period.
         Refused when the DBC has no such message."""
-        if "stimulation_broadcast" not in self._specs:
-            raise InputError(
-                f"the DBC has no message {LAYOUTS['stimulation_broadcast'].message!r}, which "
-                "the modules architecture sends: add it (docs/robot-protocol.md) or run "
-                "--architecture head."
-            )
-        spec = self._specs["stimulation_broadcast"]
-        counts = round((float(phase_cycles) % 1.0) * spec.scale) % int(spec.scale)
+        self._require("stimulation_broadcast", "the modules architecture sends")
         return self._encode(
-            "stimulation_broadcast", self.broadcast, counts / spec.scale, sequence=sequence
+            "stimulation_broadcast", self.broadcast, phase_cycles, sequence=sequence
         )
+
+    def drive_broadcast(self, drive: float, turning: float, sequence: int = 0) -> can.Message:
+        """The CPG's ``drive`` and ``turning`` (the left-right drive difference) to every
+        module, in the head's period ``sequence``: the modules architecture's one frame a
+        period when the modules run the CPG. Refused when the DBC has no such message."""
+        self._require("drive_broadcast", "the modules architecture with a CPG sends")
+        return self._encode(
+            "drive_broadcast", self.broadcast, drive, sequence=sequence, extra=(turning,)
+        )
+
+    def frame_bytes(self, kind: str) -> int | None:
+        """The data length of a ``kind`` frame in this DBC (None: the DBC has none)."""
+        spec = self._specs.get(kind)
+        return None if spec is None else spec.message.length
+
+    def value_range(self, kind: str, index: int = 0) -> tuple[float, float]:
+        """The physical values (low, high) the ``index``-th value of a ``kind`` frame
+        holds (its signal's range over its scale)."""
+        spec = self._specs[kind]
+        low, high = spec.ranges[spec.layout.values[index][0]]
+        return low / spec.scales[index], high / spec.scales[index]
 
     # Frames a module sends (for emulated modules).
     def position_reply(self, sdn: int, angle_rad: float, sequence: int = 0) -> can.Message:
@@ -144,6 +169,39 @@ class Codec:
     def torque_ack(self, sdn: int) -> can.Message:
         """Module ``sdn`` acknowledges a torque command."""
         return self._encode("torque_ack", sdn)
+
+    def oscillator_state(
+        self,
+        sdn: int,
+        phase_cycles: tuple[float, float],
+        amplitude: tuple[float, float],
+        sync: int,
+        stamp_s: float | None,
+    ) -> can.Message:
+        """Module ``sdn``'s two oscillators (left, right): their phases in cycles (taken
+        modulo 1) and their amplitudes, as they were ``stamp_s`` s after the drive broadcast
+        of seq ``sync`` (modulo `syncs`) came; ``stamp_s`` None or beyond the stamp's range
+        sends its top count, "no broadcast to count from". For its neighbours' coupling
+        (and the head's log). Refused when the DBC has no such message."""
+        self._require("oscillator_state", "the modules running a CPG send")
+        left, right = phase_cycles
+        low, high = self.value_range("oscillator_state", 4)
+        stamp = high if stamp_s is None or not low <= stamp_s < high else stamp_s
+        extra = (right, *amplitude, stamp)
+        return self._encode("oscillator_state", sdn, left, sequence=sync % self.syncs, extra=extra)
+
+    def stamp_of(self, frame: Frame) -> float | None:
+        """An oscillator frame's stamp (s after its sync broadcast), None for "no broadcast
+        to count from"."""
+        stamp = frame.extra[3]
+        return None if stamp >= self.value_range("oscillator_state", 4)[1] else stamp
+
+    def _require(self, kind: str, who: str) -> None:
+        if kind not in self._specs:
+            raise InputError(
+                f"the DBC has no message {LAYOUTS[kind].message!r}, which {who}: add it "
+                "(docs/robot-protocol.md) or run --architecture head."
+            )
 
     def decode(self, message: can.Message) -> Frame | None:
         """The frame ``message`` carries, or None (counted in ``rejected`` under one of
@@ -166,12 +224,17 @@ class Codec:
         module = values[layout.address]
         if module not in (self._modules if layout.from_module else self._addresses):
             return self._reject("out of range", message)
+        physical = tuple(
+            values[signal] / scale
+            for (signal, _, _), scale in zip(layout.values, spec.scales, strict=True)
+        )
         return Frame(
             spec.kind,
             int(module),
-            None if layout.value is None else values[layout.value] / spec.scale,
+            physical[0] if physical else None,
             None if layout.flag is None else bool(values[layout.flag]),
             None if layout.sequence is None else int(values[layout.sequence]),
+            physical[1:],
         )
 
     def _reject(self, reason: str, message: can.Message) -> None:
@@ -190,6 +253,7 @@ class Codec:
         value: float | None = None,
         flag: bool | None = None,
         sequence: int | None = None,
+        extra: tuple[float, ...] = (),
     ) -> can.Message:
         spec = self._specs[kind]
         layout = spec.layout
@@ -205,8 +269,9 @@ class Codec:
         raw[layout.address] = self._raw(spec, layout.address, module)
         if layout.flag is not None:
             raw[layout.flag] = self._raw(spec, layout.flag, 1 if flag else 0)
-        if layout.value is not None:
-            raw[layout.value] = self._value_raw(spec, value)
+        given = (() if layout.value is None else (value,)) + tuple(extra)
+        for index, number in enumerate(given):
+            raw[layout.values[index][0]] = self._value_raw(spec, index, number)
         if layout.sequence is not None:
             low, high = spec.ranges[layout.sequence]
             if isinstance(sequence, bool) or not isinstance(sequence, int):
@@ -226,18 +291,27 @@ class Codec:
     def _raw(spec: _Spec, name: str, counts: float) -> int | float:
         return spec.message.get_signal_by_name(name).conversion.numeric_scaled_to_raw(counts)
 
-    def _value_raw(self, spec: _Spec, value: float) -> int | float:
-        layout = spec.layout
-        signal = spec.message.get_signal_by_name(layout.value)
-        low, high = spec.ranges[layout.value]
+    def _value_raw(self, spec: _Spec, index: int, value: float) -> int | float:
+        signal_name, _, unit = spec.layout.values[index]
+        scale = spec.scales[index]
+        signal = spec.message.get_signal_by_name(signal_name)
+        low, high = spec.ranges[signal_name]
         value = float(value)
         if math.isfinite(value):
-            raw = signal.conversion.numeric_scaled_to_raw(value * spec.scale)
+            if spec.wraps[index]:  # a phase: its whole range is one cycle
+                return self._raw(spec, signal_name, round((value % 1.0) * scale) % int(scale))
+            raw = signal.conversion.numeric_scaled_to_raw(value * scale)
             if low <= signal.conversion.raw_to_scaled(raw, False) <= high:
                 return raw
+        layout = spec.layout
+        counts = (
+            f"protocol.{layout.scale} = {scale:g}"
+            if isinstance(layout.scale, str) and index == 0
+            else f"{scale:g} counts per unit"
+        )
+        unit = f" {unit}" if unit else ""
         raise InputError(
-            f"{spec.kind}: {layout.value} = {value!r} {layout.unit} does not fit "
-            f"{layout.message}.{layout.value}, which holds {low / spec.scale:.6g}.."
-            f"{high / spec.scale:.6g} {layout.unit} ({low:g}..{high:g} counts at "
-            f"protocol.{layout.scale} = {spec.scale:g})."
+            f"{spec.kind}: {signal_name} = {value!r}{unit} does not fit "
+            f"{layout.message}.{signal_name}, which holds {low / scale:.6g}.."
+            f"{high / scale:.6g}{unit} ({low:g}..{high:g} counts at {counts})."
         )

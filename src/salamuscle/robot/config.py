@@ -33,7 +33,7 @@ DEFAULT_FILE = "robot.toml"
 MAX_ADDRESS = 31  # addresses are 5 bits wide (thesis 5.3.4: the broadcast is 0x1F)
 # Module ids leave 0 and 31 free: 31 is the thesis' broadcast, 0 a common reserved address.
 MODULE_IDS = range(1, MAX_ADDRESS)
-_SCALE_UNITS = {x.scale: x.unit for x in LAYOUTS.values() if x.scale is not None}
+_SCALE_UNITS = {x.scale: x.unit for x in LAYOUTS.values() if isinstance(x.scale, str)}
 
 
 def _not_integer(value) -> bool:

@@ -37,6 +37,7 @@ import numpy as np
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import ReconstructedEMG
 from salamuscle.model.muscle import euler_stability_limit
 from salamuscle.robot import defaults
@@ -44,6 +45,7 @@ from salamuscle.robot.codec import Codec
 from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.drive import Drive, DriveOutput, low_pass_velocity
 from salamuscle.robot.link import Link
+from salamuscle.robot.module_cpg import check_neighbour_couplings
 from salamuscle.robot.protocol import LAYOUTS, signal_range
 from salamuscle.robot.safety import SafetySettings, Watchdog, clamp_torques, guard_angles
 
@@ -62,13 +64,16 @@ BUS_ERRORS = (can.CanError, OSError)
 
 def check_modules_drive(drive: Drive) -> None:
     """Refuse, in one sentence, a ``drive`` the modules architecture cannot run: only the
-    reconstructed EMG's bursts follow the broadcast phase."""
-    if drive.mode != "muscle" or not isinstance(drive.stimulation, ReconstructedEMG):
+    reconstructed EMG's bursts follow the broadcast phase, and only a CPG coupled between
+    neighbours runs over the bus."""
+    if drive.mode != "muscle" or not isinstance(drive.stimulation, ReconstructedEMG | CPG):
         raise InputError(
             "the modules architecture computes muscles driven by the reconstructed EMG "
-            "(its bursts follow the broadcast phase); a recorded EMG, a CPG, the PD and the "
-            "passive modes run --architecture head."
+            "(its bursts follow the broadcast phase) or by a CPG (its oscillators run in the "
+            "modules); a recorded EMG, the PD and the passive modes run --architecture head."
         )
+    if isinstance(drive.stimulation, CPG):
+        check_neighbour_couplings(drive.stimulation)
 
 
 def check_setup(
@@ -87,14 +92,18 @@ def check_setup(
             f"{n_joints} actuated joints: give one module id per joint."
         )
     database = config.protocol.database
-    broadcast = LAYOUTS["stimulation_broadcast"].message
     names = {m.name for m in database.messages}
-    if settings.architecture == "modules" and broadcast not in names:
-        raise InputError(
-            f"the DBC {config.protocol.dbc} has no message {broadcast!r}, which the modules "
-            "architecture sends once a period: add it (docs/robot-protocol.md) or run "
-            "--architecture head."
-        )
+    if settings.architecture == "modules":
+        cpg = drive is not None and isinstance(drive.stimulation, CPG)
+        kinds = ("drive_broadcast", "oscillator_state") if cpg else ("stimulation_broadcast",)
+        for kind in kinds:
+            message = LAYOUTS[kind].message
+            if message not in names:
+                raise InputError(
+                    f"the DBC {config.protocol.dbc} has no message {message!r}, which the "
+                    f"modules architecture{' with a CPG' if cpg else ''} sends: add it "
+                    "(docs/robot-protocol.md) or run --architecture head."
+                )
     layout = LAYOUTS["torque_command"]
     message = database.get_message_by_name(layout.message)
     low, high = signal_range(message.get_signal_by_name(layout.value))
@@ -118,7 +127,8 @@ class LoopSettings:
     awaited up to ``ack_timeout_s``; ``torque_pause_s`` between torque frames;
     ``velocity_filter_s`` the velocity filter's time constant; ``safety``;
     ``architecture`` ``"head"`` (the head computes the muscles and commands every torque)
-    or ``"modules"`` (the head sends the stimulation's phase once a period and supervises:
+    or ``"modules"`` (the head sends the stimulation's phase, or a CPG's drive and turning,
+    once a period and supervises:
     it reads the angles, stops a joint past its guard with a torque command and zeroes
     every module on the way out; the modules compute their muscles,
     `salamuscle.robot.firmware`)."""
@@ -387,12 +397,15 @@ class Controller:
         return DriveOutput(nan[:, 0].copy(), nan, nan, nan, nan, nan, nan)
 
     def _broadcast(self, t: float, stopped: np.ndarray) -> None:
-        """The modules architecture's write: the stimulation's phase at ``t`` (s of the run)
-        to every module, then a zero torque to each module the head stops this period
-        (held until the next broadcast)."""
+        """The modules architecture's write: the stimulation's phase at ``t`` (s of the run),
+        or the CPG's drive and turning, to every module, then a zero torque to each module
+        the head stops this period (held until the next broadcast)."""
         s, link, codec = self.settings, self.link, self.codec
-        frequency = self.drive.stimulation.frequency
-        link.send(codec.stimulation_broadcast(frequency * t, self._sequence))
+        stimulation = self.drive.stimulation
+        if isinstance(stimulation, CPG):
+            link.send(codec.drive_broadcast(stimulation.drive, stimulation.turning, self._sequence))
+        else:
+            link.send(codec.stimulation_broadcast(stimulation.frequency * t, self._sequence))
         for j in np.flatnonzero(stopped):
             if s.torque_pause_s > 0:
                 link.sleep_until(link.now() + s.torque_pause_s)

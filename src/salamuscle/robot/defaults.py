@@ -15,3 +15,6 @@ VELOCITY_FILTER_S = 0.0  # a filter delays the velocity the muscles' damping act
 # 1e-3. Without it the plant's joints are so light that no period the thesis used is stable
 # (docs/robot.md, "The emulated robot").
 MOTOR_ARMATURE = 5e-3
+# How often a module running a CPG sends its oscillators (s): 8 modules' 135-bit frames
+# every 5 ms take a fifth of a 1 Mbit/s bus (docs/robot.md, "The CPG in the modules").
+STATE_PERIOD_S = 5e-3

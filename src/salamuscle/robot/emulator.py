@@ -96,21 +96,22 @@ class Faults:
     ``late_reply_s`` late; modules that die (stop answering and drop their torque to zero)
     at given times, ``dead_modules`` {module id: s}; another node on the bus sending
     ``flood_frames_per_s`` 8-byte frames at a higher priority; each module missing each
-    stimulation broadcast with ``lost_broadcast_probability`` (the modules architecture);
-    ``seed`` for the draws."""
+    stimulation or drive broadcast with ``lost_broadcast_probability`` (the modules
+    architecture) and each neighbour's oscillator frame with ``lost_state_probability``
+    (the modules running a CPG); ``seed`` for the draws."""
 
     lost_reply_probability: float = 0.0
     late_reply_s: float = 0.0
     dead_modules: dict[int, float] = field(default_factory=dict)
     flood_frames_per_s: float = 0.0
     lost_broadcast_probability: float = 0.0
+    lost_state_probability: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
         validation.in_closed("lost_reply_probability", self.lost_reply_probability, 0.0, 1.0)
-        validation.in_closed(
-            "lost_broadcast_probability", self.lost_broadcast_probability, 0.0, 1.0
-        )
+        for name in ("lost_broadcast_probability", "lost_state_probability"):
+            validation.in_closed(name, getattr(self, name), 0.0, 1.0)
         validation.at_least("late_reply_s", self.late_reply_s, 0.0, " s")
         validation.at_least("flood_frames_per_s", self.flood_frames_per_s, 0.0, " frames/s")
 
@@ -213,7 +214,10 @@ class EmulatedRobot:
             {} if firmware is None else dict(zip(config.module_ids, firmware, strict=True))
         )
         self.module_log: dict[int, list] = {ident: [] for ident in self.firmware}
+        state_bytes = self.codec.frame_bytes("oscillator_state")
         for ident, module_firmware in self.firmware.items():
+            # The firmware knows its own bus: an oscillator frame's time on it.
+            module_firmware.frame_s = self.frame_s[state_bytes] if state_bytes else 0.0
             module_firmware.warm_up()
             self._schedule(0.0, "tick", ident)
         self._keep()
@@ -276,6 +280,8 @@ class EmulatedRobot:
             self._transaction_done(t, *payload)
         elif kind == "send":
             self._send(t, payload)
+        elif kind == "state":
+            self._state_on_bus(t, *payload)
         elif kind == "flood":
             self._on_bus(t, 8)
             self._schedule(t + 1.0 / self.faults.flood_frames_per_s, "flood", None)
@@ -302,13 +308,16 @@ class EmulatedRobot:
             if module.ident in self._dead:
                 continue
             self.received.append(ReceivedFrame(t, module.ident, frame.kind, frame.value))
-            if frame.kind == "stimulation_broadcast":
-                # The bus PIC keeps the phase itself: no I2C transaction.
+            if frame.kind in ("stimulation_broadcast", "drive_broadcast"):
+                # The bus PIC keeps the phase (or drive) itself: no I2C transaction.
                 lost = self.faults.lost_broadcast_probability
                 if lost > 0 and self._rng.random() < lost:
                     continue
-                if module.ident in self.firmware:
-                    self.firmware[module.ident].on_broadcast(t, frame.value)
+                firmware = self.firmware.get(module.ident)
+                if firmware is not None and frame.kind == "stimulation_broadcast":
+                    firmware.on_broadcast(t, frame.value)
+                elif firmware is not None:
+                    firmware.on_drive(t, frame.value, frame.extra[0], frame.sequence)
                 continue
             if module.busy_until > t:
                 if len(module.queue) >= self.timing.module_buffer:
@@ -362,11 +371,37 @@ class EmulatedRobot:
         self._advance_plant(t)
         out = firmware.tick(t, self._measured_angle(module.joint))
         self.module_log[ident].append((t, out))
+        if firmware.state_due(t):
+            # The bus PIC sends the oscillators to every node, with no I2C transaction.
+            phases, amplitudes, sync, stamp = firmware.state_frame()
+            low, high = self.codec.value_range("oscillator_state", 2)
+            amplitudes = tuple(min(max(a, low), high) for a in amplitudes)
+            message = self.codec.oscillator_state(ident, phases, amplitudes, sync, stamp)
+            self._schedule(self._on_bus(t, len(message.data)), "state", (ident, message))
         # The torque goes to the motor PIC once the I2C is free (a frame's transaction may
         # hold it); frames that come meanwhile wait in the module's buffer.
         module.busy_until = max(t, module.busy_until) + self.timing.i2c_s
         self._schedule(module.busy_until, "motor", (ident, out.torque))
         self._schedule(t + firmware.period, "tick", ident)
+
+    def _state_on_bus(self, t: float, ident: int, message: can.Message) -> None:
+        """Module ``ident``'s oscillator frame has crossed the bus at ``t``: every other
+        living module takes it (each may miss it, ``lost_state_probability``), and the head
+        gets it as any frame on the bus."""
+        frame = self.codec.decode(message)
+        phases, amplitudes = (frame.value, frame.extra[0]), frame.extra[1:3]
+        stamp = self.codec.stamp_of(frame)
+        joint = self.modules[ident].joint
+        lost = self.faults.lost_state_probability
+        for other, firmware in self.firmware.items():
+            if other == ident or other in self._dead:
+                continue
+            if lost > 0 and self._rng.random() < lost:
+                continue
+            firmware.on_state(t, joint, phases, amplitudes, frame.sequence, stamp)
+        message.timestamp = t
+        self.bus.send(message)
+        self._sent += 1
 
     def _motor(self, t: float, ident: int, torque: float) -> None:
         """Module ``ident``'s firmware torque reached its motor; its I2C takes the next

@@ -19,6 +19,12 @@ own rate (``rate_hz``, 1 kHz by default), on its own clock:
    from the head overrides the muscles (the head's stops and exit zeros) until the next
    broadcast.
 
+With a CPG for the stimulation the head broadcasts the drive and turning instead
+(`salamuscle.robot.codec.Codec.drive_broadcast`), and step 1-2 are the module's two
+oscillators (`salamuscle.robot.module_cpg.ModuleOscillators`), fed back its own stretch
+and coupled to its neighbours' through their frames; the module sends its own every
+``state_period_s`` (`state_due`).
+
 Units: angles rad (> 0 bends the joint to the left), rates rad/s, torques N*m (> 0
 increases the angle), times s, phases in cycles.
 """
@@ -32,14 +38,20 @@ import numpy as np
 
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import half_sine_burst_kernel
 from salamuscle.model.muscle import V_MAX_PER_L_OPT
 from salamuscle.robot import defaults
 from salamuscle.robot.controller import check_modules_drive
 from salamuscle.robot.drive import Drive, implicit_torque, low_pass_velocity, muscle_cycle
+from salamuscle.robot.module_cpg import ModuleOscillators
 
 RATE_HZ = 1000.0  # a module's loop: the firmware rate of a joint module (issue 23)
 SILENCE_S = 0.1  # zero torque after this long without a broadcast
+# The drive broadcasts an oscillator frame's sync tells apart (its 3 bits), and the oldest a
+# stamped state may be when it comes (s): an older one counts from a broadcast 8 before.
+SYNCS = 8
+STAMP_AGE_S = 0.02
 
 
 @dataclass
@@ -48,7 +60,8 @@ class ModuleOutput:
     (side 0 left, 1 right), ``stimulation``, ``activation``, ``length`` (m), shortening
     ``velocity`` (m/s), ``force`` (N) and metabolic ``energy_rate`` (W); ``state`` says what
     set the torque: ``"muscles"``, ``"silent"`` (no broadcast for `SILENCE_S`), ``"head"``
-    (a torque command) or ``"idle"`` (no broadcast yet)."""
+    (a torque command) or ``"idle"`` (no broadcast yet); ``oscillators`` (2, 2: side,
+    (phase rad, amplitude)) the module's CPG oscillators (None without a CPG)."""
 
     torque: float
     stimulation: np.ndarray
@@ -58,11 +71,14 @@ class ModuleOutput:
     force: np.ndarray
     energy_rate: np.ndarray
     state: str
+    oscillators: np.ndarray | None = None
 
 
 class ModuleFirmware:
     """Joint ``joint`` (0-based) of ``drive``'s robot computed in its module: the drive's
-    parameters, stimulation pattern, activation update and inertia, run at ``rate_hz``."""
+    parameters, stimulation pattern (or CPG), activation update and inertia, run at
+    ``rate_hz``; with a CPG its oscillator frame goes out every ``state_period_s`` and
+    takes ``frame_s`` on the bus (its bits at the bus's bit rate)."""
 
     def __init__(
         self,
@@ -73,6 +89,8 @@ class ModuleFirmware:
         torque_limit_nm: float = defaults.TORQUE_LIMIT_NM,
         silence_s: float = SILENCE_S,
         velocity_filter_s: float = defaults.VELOCITY_FILTER_S,
+        state_period_s: float = defaults.STATE_PERIOD_S,
+        frame_s: float = 0.0,
     ) -> None:
         check_modules_drive(drive)
         na = drive.robot.n_joints
@@ -94,9 +112,24 @@ class ModuleFirmware:
         self._rest = drive.robot.segment_lengths[j]
         self._inertia = drive.inertia[j]
         self._lag = float(p.time_lag[0])
-        emg = drive.stimulation
-        onsets, duty = emg.onset_cycles[joint], float(emg.duty_cycles[joint])
-        self._bursts = (emg.frequency, onsets, duty, emg.amplitude)
+        self.state_period = float(
+            validation.positive("oscillator state period", state_period_s, " s")
+        )
+        self.frame_s = float(validation.at_least("oscillator frame time", frame_s, 0.0, " s"))
+        stimulation = drive.stimulation
+        if isinstance(stimulation, CPG):
+            self.oscillators: ModuleOscillators | None = ModuleOscillators(
+                stimulation, joint, self._rest[0], self._muscle[2][0], self._lag
+            )
+        else:
+            self.oscillators = None
+            onsets = stimulation.onset_cycles[joint]
+            duty = float(stimulation.duty_cycles[joint])
+            self._bursts = (stimulation.frequency, onsets, duty, stimulation.amplitude)
+        self._heard: float | None = None  # local time of the last broadcast
+        self._next_state: float | None = None  # local time of the next oscillator frame
+        self._syncs: dict[int, float] = {}  # drive broadcast seq % SYNCS -> local time
+        self._sync: int | None = None  # the last one's
         self.activation = np.zeros((1, 2))
         self.activation_fast = np.zeros((1, 2))
         self.fibre = np.full((1, 2), np.nan)
@@ -109,17 +142,95 @@ class ModuleFirmware:
         """Run one tick and forget it: its compiled code is loaded before the first real
         tick, which would otherwise take a while (a real-time emulator's thread)."""
         saved = (self.activation.copy(), self.activation_fast.copy(), self.fibre.copy())
-        phase = self._phase
-        self._phase = (0.0, 0.0)  # as after a broadcast: the bursts' kernel is loaded too
+        phase, heard = self._phase, self._heard
+        oscillators = self.oscillators
+        if oscillators is not None:  # a copy warms up: the module's own state stays
+            self.oscillators = ModuleOscillators(
+                oscillators.cpg, self.joint, oscillators.rest, oscillators.r, self._lag
+            )
+            self.on_drive(0.0, oscillators.cpg.drive, oscillators.cpg.turning)
+        else:  # as after a broadcast: the bursts' kernel is loaded too
+            self.on_broadcast(0.0, 0.0)
         self.tick(0.0, 0.0)
+        self.tick(self.period, 0.0)
         self.activation, self.activation_fast, self.fibre = saved
-        self._phase, self._angle, self.velocity = phase, None, 0.0
+        self._phase, self._heard, self._angle, self.velocity = phase, heard, None, 0.0
+        self.oscillators, self._override, self._next_state = oscillators, None, None
+        self._syncs, self._sync = {}, None
 
     def on_broadcast(self, time: float, phase: float) -> None:
         """A stimulation broadcast came at local ``time`` (s) with ``phase`` (cycles): the
         muscles take over again from any torque command."""
         self._phase = (float(phase), float(time))
+        self._heard = float(time)
         self._override = None
+
+    def on_drive(self, time: float, drive: float, turning: float, sequence: int = 0) -> None:
+        """Drive broadcast ``sequence`` came at local ``time`` (s) (with a CPG): the
+        oscillators take its ``drive`` and ``turning`` (starting at the first), the muscles
+        take over again from any torque command, and its time is kept: the clock every
+        node's oscillator frames are stamped against (every node took it at the same
+        instant)."""
+        if self.oscillators is None:
+            return
+        self.oscillators.set_drive(drive, turning)
+        self.oscillators.start(time)
+        self._heard = float(time)
+        self._override = None
+        self._syncs[sequence % SYNCS] = float(time)
+        self._sync = sequence % SYNCS
+
+    def state_frame(self) -> tuple[tuple[float, float], tuple[float, float], int, float | None]:
+        """What the module's oscillator frame carries now: phases (cycles) and amplitudes
+        (left, right), the sync (the last drive broadcast's seq modulo `SYNCS`) and the
+        stamp, s from that broadcast to the oscillators' time (None before any)."""
+        oscillators = self.oscillators
+        phases, amplitudes = oscillators.frame_values()
+        if self._sync is None:
+            return phases, amplitudes, 0, None
+        return phases, amplitudes, self._sync, oscillators.time - self._syncs[self._sync]
+
+    def on_state(
+        self,
+        time: float,
+        joint: int,
+        phase_cycles,
+        amplitude,
+        sync: int = 0,
+        stamp: float | None = None,
+    ) -> None:
+        """A module's oscillator frame came at local ``time`` (s): joint ``joint``'s phases
+        (cycles) and amplitudes, kept if they couple into this module's oscillators. They
+        held ``stamp`` s after drive broadcast ``sync`` came here too; without a stamp, or
+        one that does not fit (a broadcast this module missed, or one of 8 before), they
+        held ``frame_s`` before now (the frame's own time on the bus, its wait behind
+        other frames unseen)."""
+        if self.oscillators is None:
+            return
+        held = time - self.frame_s
+        if stamp is not None and sync in self._syncs:
+            stamped = self._syncs[sync] + stamp
+            if 0.0 <= time - stamped <= STAMP_AGE_S:
+                held = stamped
+        self.oscillators.on_state(held, joint, phase_cycles, amplitude)
+
+    def state_due(self, time: float) -> bool:
+        """Whether the module sends its oscillators' frame at local ``time`` (s): every
+        ``state_period_s`` once its CPG runs, joint j in the j-th of n_joints slots of the
+        period, so that the modules' frames do not queue behind each other on the bus (a
+        frame's wait would be a phase error the receiver cannot see); a yes counts as
+        sent."""
+        oscillators = self.oscillators
+        if oscillators is None or oscillators.time is None:
+            return False
+        if self._next_state is None:
+            slot = self.joint / self.drive.robot.n_joints
+            self._next_state = oscillators.started + slot * self.state_period
+        if time < self._next_state - 1e-9:
+            return False
+        while self._next_state <= time + 1e-9:
+            self._next_state += self.state_period
+        return True
 
     def on_torque_command(self, torque: float) -> None:
         """The head commanded ``torque`` (N*m): held, clamped, until the next broadcast."""
@@ -152,7 +263,12 @@ class ModuleFirmware:
                 self.velocity, raw, self.period, self.velocity_filter_s
             )
         self._angle = angle
-        u = self.stimulation_at(time)[None]
+        if self.oscillators is not None:
+            self.oscillators.advance(time, angle, self.velocity, self.silence_s)
+            started = self._heard is not None
+            u = self.oscillators.stimulation()[None] if started else np.zeros((1, 2))
+        else:
+            u = self.stimulation_at(time)[None]
         theta, theta_dot = np.array([angle]), np.array([self.velocity])
         f_max, l_opt, r = self._muscle
         torque, length, velocity, force, energy, damping, stiffness = muscle_cycle(
@@ -180,16 +296,19 @@ class ModuleFirmware:
         mixed = (1.0 - fast) * self.activation[0] + fast * self.activation_fast[0]
         state = "muscles"
         value = float(torque[0])
-        if self._phase is None:
+        if self._heard is None:
             state, value = "idle", 0.0
-        elif time - self._phase[1] > self.silence_s:
+        elif time - self._heard > self.silence_s:
             state, value = "silent", 0.0
         if self._override is not None:
             state, value = "head", self._override
         if not math.isfinite(value):
             value = 0.0
         value = min(max(value, -self.torque_limit), self.torque_limit)
-        return ModuleOutput(value, u[0], mixed, length[0], velocity[0], force[0], energy[0], state)
+        oscillators = None if self.oscillators is None else self.oscillators.state[:2, :2].copy()
+        return ModuleOutput(
+            value, u[0], mixed, length[0], velocity[0], force[0], energy[0], state, oscillators
+        )
 
 
 def module_firmware(

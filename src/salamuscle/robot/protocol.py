@@ -35,6 +35,13 @@ from salamuscle.base.errors import InputError
 
 BUILTIN = "builtin"  # the value of protocol.dbc that names the packaged DBC
 DBC_FILE = "salamander_modules.dbc"
+# Counts per unit of the CPG's drive and turning, and of an oscillator's amplitude, fixed
+# by the protocol (a lab's firmware has no older scale for them): 1/1000 resolution.
+DRIVE_COUNTS = 1000.0
+AMPLITUDE_COUNTS = 1000.0
+# An oscillator frame's time stamp: counts per s (0.2 ms each), counted from the drive
+# broadcast the frame's ``sync`` names; the signal's top count says "no broadcast yet".
+STAMP_COUNTS = 5000.0
 
 
 @dataclass(frozen=True)
@@ -43,24 +50,35 @@ class Layout:
     holding a module id (``dst`` towards a module, ``sdn`` from one) and, for frames that
     carry a value, its signal, the `ProtocolConfig` attribute that scales it into counts
     and its physical unit; ``flag`` is TorqueCommand's acknowledge request; ``sequence``
-    the cycle number a position request carries and its reply echoes. A value without a
+    the cycle number a position request carries and its reply echoes (for an oscillator
+    frame, which broadcast its stamp counts from). A value without a
     ``scale`` spans its signal's whole range: counts per unit = the range's size (the
-    stimulation phase, in cycles). An ``optional`` frame may be missing from a DBC; only
-    what uses it needs it (the broadcast stimulation: the modules architecture)."""
+    stimulation phase, in cycles), and such a value is taken modulo 1 when sent; a number
+    for ``scale`` is counts per unit fixed by the protocol itself. A frame with more than
+    one value names the others in ``extra``, each (signal, scale, unit) as above. An
+    ``optional`` frame may be missing from a DBC; only what uses it needs it (the modules
+    architecture's broadcasts and the modules' oscillator states)."""
 
     message: str
     address: str
     value: str | None = None
-    scale: str | None = None
+    scale: str | float | None = None
     unit: str | None = None
     flag: str | None = None
     sequence: str | None = None
     optional: bool = False
+    extra: tuple[tuple[str, str | float | None, str], ...] = ()
+
+    @property
+    def values(self) -> tuple[tuple[str, str | float | None, str | None], ...]:
+        """Every value the frame carries, (signal, scale, unit), its main value first."""
+        main = () if self.value is None else ((self.value, self.scale, self.unit),)
+        return main + self.extra
 
     @property
     def signals(self) -> tuple[str, ...]:
         """The signals the DBC message must have."""
-        names = (self.address, self.flag, self.value, self.sequence)
+        names = (self.address, self.flag, *(v[0] for v in self.values), self.sequence)
         return tuple(s for s in names if s is not None)
 
     @property
@@ -86,6 +104,33 @@ LAYOUTS: dict[str, Layout] = {
     # stimulation phase, once a period, from which every module computes its own muscles.
     "stimulation_broadcast": Layout(
         "StimulationBroadcast", "dst", "phase", unit="cycles", sequence="seq", optional=True
+    ),
+    # The modules architecture with a CPG (docs/robot.md, "The CPG in the modules"): the
+    # head's drive and turning once a period, and each module's two oscillators, phases
+    # and amplitudes, to its neighbours (and the head) every few ms.
+    "drive_broadcast": Layout(
+        "DriveBroadcast",
+        "dst",
+        "drive",
+        DRIVE_COUNTS,
+        "",
+        sequence="seq",
+        optional=True,
+        extra=(("turning", DRIVE_COUNTS, ""),),
+    ),
+    "oscillator_state": Layout(
+        "OscillatorState",
+        "sdn",
+        "phase_left",
+        unit="cycles",
+        sequence="sync",
+        optional=True,
+        extra=(
+            ("phase_right", None, "cycles"),
+            ("amplitude_left", AMPLITUDE_COUNTS, ""),
+            ("amplitude_right", AMPLITUDE_COUNTS, ""),
+            ("stamp", STAMP_COUNTS, "s"),
+        ),
     ),
 }
 

@@ -25,7 +25,7 @@ from salamuscle.robot.config import RobotConfig
 from salamuscle.robot.controller import Controller, LoopSettings, RunSummary, check_setup
 from salamuscle.robot.cyclelog import SIDES, CycleLog
 from salamuscle.robot.drive import EXPLICIT_LIMIT, Drive
-from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing
+from salamuscle.robot.emulator import EmulatedRobot, Faults, Timing, frame_bits
 from salamuscle.robot.firmware import module_firmware
 from salamuscle.robot.link import RealTimeLink, SimulatedLink
 from salamuscle.simulate import SimulationInputs, Trajectory
@@ -105,12 +105,14 @@ def emulate(
     should_stop: Callable[[], bool] = lambda: False,
     on_start: Callable[[EmulatedRobot], None] = lambda emulator: None,
     notify: Callable[[str], None] = lambda line: None,
+    state_period_s: float = defaults.STATE_PERIOD_S,
 ) -> EmulatedRun:
     """Run ``drive`` with ``loop`` against ``robot`` emulated behind a python-can virtual
     bus (the interface of ``config`` is not used; its protocol and bit rate are), on the
     ``"simulated"`` clock (deterministic) or the ``"real"`` one (a thread keeps the
     emulator up with the wall clock). ``on_start`` is called once the emulator runs;
-    ``notify`` as in `run_robot`."""
+    ``notify`` as in `run_robot`; ``state_period_s``, how often modules running a CPG send
+    their oscillators to their neighbours."""
     if clock not in CLOCKS:
         raise InputError(f"clock must be 'simulated' or 'real', got {clock!r}.")
     config = RobotConfig.default() if config is None else config
@@ -132,17 +134,20 @@ def emulate(
             plant_dt=plant_dt,
         )
         drive.activation, drive.activation_fast = saved
-    channel = f"salamuscle-{uuid.uuid4()}"  # a bus of its own: runs in one process stay apart
-    simulated = clock == "simulated"
-    head = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
-    side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
     firmware = None
+    if loop.architecture == "modules" and drive.cpg is not None:
+        check_state_load(config, state_period_s)
     if loop.architecture == "modules":
         firmware = module_firmware(
             drive,
             torque_limits=loop.safety.limits(robot.n_joints),
             velocity_filter_s=loop.velocity_filter_s,
+            state_period_s=state_period_s,
         )
+    channel = f"salamuscle-{uuid.uuid4()}"  # a bus of its own: runs in one process stay apart
+    simulated = clock == "simulated"
+    head = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
+    side = can.Bus(interface="virtual", channel=channel, preserve_timestamps=True)
     try:
         emulator = EmulatedRobot(
             robot,
@@ -176,6 +181,26 @@ def emulate(
         raise InputError(instability(emulator.unstable_at, drive, loop.period_s))
     frame = log.frame()
     return EmulatedRun(summary, frame, emulated_trajectory(emulator, frame, drive, water), emulator)
+
+
+# The most of the bus the modules' oscillator frames may take: the head's reads, commands
+# and broadcasts need the rest.
+STATE_LOAD_LIMIT = 0.5
+
+
+def check_state_load(config: RobotConfig, state_period_s: float) -> None:
+    """Refuse, in one sentence, oscillator frames every ``state_period_s`` (s) from every
+    module of ``config`` that would take more than `STATE_LOAD_LIMIT` of its bus."""
+    period = float(validation.positive("oscillator state period", state_period_s, " s"))
+    length = Codec(config).frame_bytes("oscillator_state") or 8
+    busy = len(config.module_ids) * frame_bits(length) / config.bus.bitrate
+    if busy > STATE_LOAD_LIMIT * period:
+        raise InputError(
+            f"oscillator frames every {period * 1e3:g} ms from {len(config.module_ids)} "
+            f"modules would take {busy / period:.0%} of the {config.bus.bitrate / 1e3:g} kbit/s "
+            f"bus (at most {STATE_LOAD_LIMIT:.0%}): give a period of at least "
+            f"{busy / STATE_LOAD_LIMIT * 1e3:.2g} ms."
+        )
 
 
 def instability(when: float, drive: Drive, period: float) -> str:
@@ -296,20 +321,36 @@ def emulated_trajectory(
         # Not watched: the plant starts its integrator afresh at every control period.
         step_oscillation=np.full(ok.shape, np.nan),
         inputs=inputs,
-        oscillators=_oscillators(drive, grid),
+        oscillators=_oscillators(drive, emulator, grid),
     )
 
 
-def _oscillators(drive: Drive, grid: np.ndarray) -> np.ndarray | None:
-    """The head CPG's phases and amplitudes (1, T, N, 2) on ``grid``, interpolated linearly
-    between the cycles (and on from the last two past the last cycle: the oscillators beat
-    on); None without a CPG in the head."""
-    if drive.cpg is None or len(drive.cpg.history) < 2:
+def _oscillators(drive: Drive, emulator: EmulatedRobot, grid: np.ndarray) -> np.ndarray | None:
+    """The CPG's phases and amplitudes (1, T, N, 2) on ``grid``: the head's cycles, or each
+    module's ticks where the modules ran it (a dead module's from its last tick on), each
+    interpolated linearly and on from its last two states (the oscillators beat on); None
+    without a CPG or with fewer than two states."""
+    if drive.cpg is None:
         return None
-    times = np.array([t for t, _ in drive.cpg.history])
-    flat = np.array([state for _, state in drive.cpg.history]).reshape(times.size, -1)
+    if emulator.firmware:
+        histories = [
+            [(t, out.oscillators) for t, out in ticks if out.oscillators is not None]
+            for ticks in emulator.module_log.values()
+        ]
+    else:
+        histories = [drive.cpg.history]
+    if min(len(h) for h in histories) < 2:
+        return None
+    parts = [_along_history(history, grid) for history in histories]
+    return np.concatenate(parts, axis=1)[None]
+
+
+def _along_history(history: list, grid: np.ndarray) -> np.ndarray:
+    """(T, n, 2) of a history of (time, state (n, 2)) on ``grid``."""
+    times = np.array([t for t, _ in history])
+    flat = np.array([state for _, state in history]).reshape(times.size, -1)
     out = np.stack([np.interp(grid, times, flat[:, c]) for c in range(flat.shape[1])], 1)
     late = grid > times[-1]
     rate = (flat[-1] - flat[-2]) / (times[-1] - times[-2])
     out[late] = flat[-1] + (grid[late, None] - times[-1]) * rate
-    return out.reshape(grid.size, -1, 2)[None]
+    return out.reshape(grid.size, -1, 2)

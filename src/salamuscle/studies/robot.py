@@ -23,6 +23,7 @@ from salamuscle.base.version import __version__
 from salamuscle.io.output_folder import check_replaceable, write_staged
 from salamuscle.io.parameter_file import fitted_emg_wave_speed, load_parameters
 from salamuscle.model import morphology
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import ReconstructedEMG
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.target import thesis_target
@@ -47,7 +48,8 @@ LADDER = (
 @dataclass(frozen=True)
 class Plan:
     """How long and how many: the stability sweep's periods (s), frequencies (Hz), run
-    length (s), and the fault runs' length (s)."""
+    length (s), the fault runs' length (s), the architectures' broadcast periods (s) and
+    run length (s), and the periods (s) of the modules' oscillator frames with a CPG."""
 
     periods: tuple[float, ...] = (0.002, 0.005, 0.01, 0.02, 0.03, 0.04)
     frequencies: tuple[float, ...] = (0.5, 1.0)
@@ -55,10 +57,11 @@ class Plan:
     faults_s: float = 10.0
     broadcast_periods: tuple[float, ...] = (0.005, 0.008, 0.02, 0.05)
     architecture_s: float = 10.0
+    state_periods: tuple[float, ...] = (0.003, 0.005, 0.02, 0.05)
 
     @classmethod
     def quick(cls) -> Plan:
-        return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0, (0.008, 0.05), 6.0)
+        return cls((0.005, 0.01, 0.03), (0.5,), 6.0, 6.0, (0.008, 0.05), 6.0, (0.005, 0.05))
 
 
 def _robot_test_drive(
@@ -220,12 +223,14 @@ def _fitted_drive(robot) -> Drive:
 
 def _swum(traj, seconds: float) -> dict:
     """A run's kinematic error against the thesis' target, mean joint amplitude and speed
-    over its second half (NaN where it stopped too soon)."""
+    over its second half (NaN where it stopped too soon), at 1 Hz or, for a CPG, at the
+    frequency its oscillators beat at (`salamuscle.Trajectory.beat_frequency`, as a swim)."""
     transient = seconds / 2
     if traj.time[-1] - transient < 1.0:
         return {"error": math.nan, "amplitude_rad": math.nan, "speed_bl_per_s": math.nan}
-    result = analysis.analyse(traj, transient=transient, frequency=1.0)[0]
-    error = analysis.trajectory_error(traj, thesis_target(), transient, 1.0)[0]
+    frequency = traj.beat_frequency(1.0)
+    result = analysis.analyse(traj, transient=transient, frequency=frequency)[0]
+    error = analysis.trajectory_error(traj, thesis_target(), transient, frequency)[0]
     return {
         "error": float(error),
         "amplitude_rad": float(np.mean(result.amplitude_rad)),
@@ -300,6 +305,86 @@ def architecture_study(
     return {"engine": engine_row, "runs": rows, "faults": faults}
 
 
+# The CPG of the CPG study: the chain at 1 Hz with the stretch feedback on, so that the
+# modules' oscillators depend on their bodies and on each other's frames.
+MODULE_CPG_FEEDBACK = 3.0  # rad/s per unit stretch
+
+CPG_FAULTS = (
+    ("30 % of oscillator frames lost", Faults(lost_state_probability=0.3, seed=1)),
+    ("90 % of oscillator frames lost", Faults(lost_state_probability=0.9, seed=1)),
+    ("module 4 dies at 3 s", Faults(dead_modules={4: 3.0})),
+)
+
+
+def _cpg_row(run: EmulatedRun, cpg: CPG, seconds: float, engine_error: float) -> dict:
+    """An architecture row, with the CPG's beat frequency and how far its neighbours'
+    phase differences sit from their biases over the second half (cycles, the largest
+    mean of the couplings between living modules)."""
+    traj = run.trajectory
+    dead = {run.emulator.modules[i].joint for i in run.emulator.faults.dead_modules}
+    return _architecture_row(run, seconds, engine_error) | {
+        "frequency_hz": float(traj.oscillator_frequency[0]),
+        "locking_error_cycles": _locking_error(traj, cpg, seconds, dead),
+    }
+
+
+def _locking_error(traj, cpg: CPG, seconds: float, dead: set[int] = frozenset()) -> float:
+    """How far the coupled pairs' phase differences sit from their biases over the second
+    half (cycles): the largest circular mean over the couplings between living joints."""
+    late = traj.time >= seconds / 2
+    phase = traj.oscillators[0, late, :, 0]
+    pairs, values = cpg.edges()
+    alive = [e for e, (i, k) in enumerate(pairs) if i // 2 not in dead and k // 2 not in dead]
+    offset = phase[:, pairs[alive, 0]] - phase[:, pairs[alive, 1]] + values[alive, 1]
+    return float(np.abs(np.angle(np.exp(1j * offset).mean(axis=0))).max() / (2 * np.pi))
+
+
+def module_cpg_study(plan: Plan, robot=None, progress=lambda text: None) -> dict:
+    """The CPG in the modules (issue 25, thesis 6.4 and 6.6): the fitted set on the chain
+    at 1 Hz with stretch feedback, its oscillators run in the modules and coupled over the
+    bus, at each oscillator-frame period of ``plan`` and with faults, against the engine's
+    CPG with the modules' armature and against the head running the CPG."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    seconds = plan.architecture_s
+    reference = _fitted_drive(robot)
+    cpg = CPG.for_robot(
+        robot, 1.0, emg_wave_speed=fitted_emg_wave_speed("fitted"),
+        feedback_phase=MODULE_CPG_FEEDBACK,
+    )  # fmt: skip
+    progress("CPG in the modules: the engine")
+    engine = simulate(
+        robot,
+        reference.params,
+        cpg,
+        seconds,
+        motor_armature=defaults.MOTOR_ARMATURE,
+        record_muscles=False,
+    )
+    engine_row = _swum(engine, seconds) | {
+        "frequency_hz": float(engine.oscillator_frequency[0]),
+        "locking_error_cycles": _locking_error(engine, cpg, seconds),
+    }
+
+    def drive() -> Drive:
+        return Drive(robot, "muscle", reference.params, cpg, inertia=reference.inertia)
+
+    progress("CPG in the modules: the head runs it")
+    loop = LoopSettings(duration_s=seconds)
+    head = _cpg_row(emulate(robot, drive(), loop), cpg, seconds, engine_row["error"])
+    rows, faults = [], []
+    loop = LoopSettings(duration_s=seconds, architecture="modules")
+    for period in plan.state_periods:
+        progress(f"CPG in the modules: frames every {period * 1e3:g} ms")
+        run = emulate(robot, drive(), loop, state_period_s=period)
+        row = _cpg_row(run, cpg, seconds, engine_row["error"])
+        rows.append({"state_period_ms": period * 1e3} | row)
+    for name, fault in CPG_FAULTS:
+        progress(f"CPG in the modules: {name}")
+        run = emulate(robot, drive(), loop, faults=fault)
+        faults.append({"fault": name} | _cpg_row(run, cpg, seconds, engine_row["error"]))
+    return {"engine": engine_row, "head": head, "runs": rows, "faults": faults}
+
+
 MODULE_FAULTS = (
     ("none", Faults()),
     ("20 % of broadcasts lost", Faults(lost_broadcast_probability=0.2, seed=1)),
@@ -333,6 +418,7 @@ def write_studies(
     sweep = stability_sweep(plan, progress=progress)
     faults = fault_runs(plan, progress=progress)
     architectures = architecture_study(plan, progress=progress)
+    module_cpg = module_cpg_study(plan, progress=progress)
 
     def write(folder: Path) -> list[Path]:
         files = [folder / MARKER]
@@ -344,6 +430,7 @@ def write_studies(
                     "stability": sweep,
                     "faults": faults,
                     "architectures": architectures,
+                    "module_cpg": module_cpg,
                 },
                 indent=2,
             )
@@ -466,6 +553,7 @@ def write_studies(
                 figures=[Figure(faults_png, "The gait, and the answers missed, with each fault.")],
             ),
             _architecture_section(architectures, architecture_png),
+            _module_cpg_section(module_cpg),
         ]
         files.append(
             write_page(
@@ -535,4 +623,51 @@ def _architecture_section(study: dict, figure: Path):
             ),
         ],
         figures=[Figure(figure, "Kinematic error against the period, and the engine's.")],
+    )
+
+
+def _module_cpg_section(study: dict):
+    """The report's section on the CPG run in the modules."""
+    from salamuscle.report.html import Section, Table
+
+    engine, head = study["engine"], study["head"]
+    columns = ["error", "x engine", "beat (Hz)", "locking error (cycles)", "U (BL/s)", "stable"]
+
+    def cells(r: dict) -> list:
+        return [
+            r["error"],
+            r["error_ratio"],
+            r["frequency_hz"],
+            r["locking_error_cycles"],
+            r["speed_bl_per_s"],
+            "yes" if r["stable"] else "no",
+        ]
+
+    return Section(
+        "The CPG in the modules (thesis 6.4, 6.6)",
+        notes=[
+            "The fitted set on the CPG chain at 1 Hz with stretch feedback "
+            f"(sigma = {MODULE_CPG_FEEDBACK:g} rad/s), default latencies, 8 ms periods. The "
+            "head broadcasts the drive and turning once a period; each module runs its "
+            "joint's two oscillators at 1 kHz from its own angle, sends them every few ms "
+            "in its own slot, and couples them to its neighbours' last frames, advanced at "
+            "the intrinsic frequency (docs/robot.md, 'The CPG in the modules'). Locking "
+            "error: the largest mean offset of a coupled pair's phase difference from its "
+            "bias over the second half. The engine's CPG with the modules' armature scores "
+            f"{engine['error']:.3f} at {engine['frequency_hz']:.4f} Hz (locking error "
+            f"{engine['locking_error_cycles']:.4f} cycles: the feedback's own); the head "
+            f"running the CPG every 8 ms {head['error']:.3f} at {head['frequency_hz']:.4f} Hz.",
+        ],
+        tables=[
+            Table(
+                "Against the oscillator frames' period",
+                ["frame period (ms)", *columns],
+                [[r["state_period_ms"], *cells(r)] for r in study["runs"]],
+            ),
+            Table(
+                "With faults (5 ms frames)",
+                ["fault", *columns],
+                [[r["fault"], *cells(r)] for r in study["faults"]],
+            ),
+        ],
     )
