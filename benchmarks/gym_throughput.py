@@ -3,10 +3,11 @@ its single env and against MuJoCo's Swimmer-v5 vector env, in the same run.
 
 salamuscle: `salamuscle.envs.SwimVectorEnv`, the salamander robot with its tail and the
 fitted muscles, per-muscle stimulation actions (``--control muscles``) or the CPG's drive
-and turning (``--control cpg``), 20 ms per env step (10 BDF2 steps of 2 ms); all copies in
-one engine call per step. SyncVectorEnv: the same copies as `SwimEnv` objects stepped one
-after another (one engine call each). MuJoCo: ``gymnasium.make_vec("Swimmer-v5", num_envs,
-vectorization_mode="sync")``, 40 ms per env step (4 steps of 10 ms), a 3-link swimmer.
+and turning (``--control cpg``), 20 ms per env step (20 BDF2 steps of the env's 1 ms;
+``--dt`` another); all copies in one engine call per step. SyncVectorEnv: the same copies
+as `SwimEnv` objects stepped one after another (one engine call each). MuJoCo:
+``gymnasium.make_vec("Swimmer-v5", num_envs, vectorization_mode="sync")``, 40 ms per env
+step (4 steps of 10 ms), a 3-link swimmer.
 Random actions from each env's action space, drawn before timing.
 
 The last line is exactly:
@@ -14,7 +15,7 @@ env_steps_per_second=X sync_env_steps_per_second=Y mujoco_env_steps_per_second=Z
 ratio_vs_sync=X/Y ratio_vs_mujoco=X/Z
 
     python benchmarks/gym_throughput.py [--envs 256] [--steps 200] [--control muscles|cpg]
-        [--sync-steps 10] [--repeats 3] [--energy-weight 0.01]
+        [--sync-steps 10] [--repeats 3] [--energy-weight 0.01] [--dt 0.001]
 
 Each side is timed ``--repeats`` times and its fastest run counts (this machine's speed
 varies within minutes). An env step of the swimmer simulates half as long as one of
@@ -28,6 +29,7 @@ import gymnasium as gym
 import numpy as np
 
 from salamuscle.envs import SwimEnv, SwimVectorEnv
+from salamuscle.envs.swimmer import ENV_DT
 
 
 def _rate(env, actions, repeats: int) -> float:
@@ -56,21 +58,18 @@ def main() -> None:
         default=0.01,
         help="the reward's energy weight; 0 skips the metabolic model (docs/envs.md)",
     )
+    parser.add_argument("--dt", type=float, default=ENV_DT, help="the engine's step (s)")
     args = parser.parse_args()
+    options = {"control": args.control, "energy_weight": args.energy_weight, "dt": args.dt}
 
-    ours = SwimVectorEnv(args.envs, control=args.control, energy_weight=args.energy_weight)
+    ours = SwimVectorEnv(args.envs, **options)
     ours.action_space.seed(1)
     actions = np.stack([ours.action_space.sample() for _ in range(args.steps)])
     _rate(ours, actions[:2], 1)  # compile
     rate = _rate(ours, actions, args.repeats)
     period = ours.batch.period
 
-    sync = gym.vector.SyncVectorEnv(
-        [
-            lambda: SwimEnv(control=args.control, energy_weight=args.energy_weight)
-            for _ in range(args.envs)
-        ]
-    )
+    sync = gym.vector.SyncVectorEnv([lambda: SwimEnv(**options) for _ in range(args.envs)])
     sync_rate = _rate(sync, actions[: args.sync_steps], args.repeats)
 
     mujoco = gym.make_vec("Swimmer-v5", num_envs=args.envs, vectorization_mode="sync")

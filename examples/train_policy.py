@@ -12,8 +12,8 @@ for scale, that of the chain's own drive held (1 Hz, straight ahead); it writes
 ``returns.csv`` (generation, mean and best return) and ``returns.png``, and prints them.
 
 An evolution strategy is the reinforcement-learning method that needs no gradient and no
-deep-learning framework (Salimans et al. 2017); with Stable-Baselines3 installed, the same
-env trains with its PPO (`stable_baselines3.PPO("MlpPolicy", SwimEnv(control="cpg"))`).
+deep-learning framework (Salimans et al. 2017); with Stable-Baselines3 installed,
+``train_ppo.py`` trains the same env with its PPO.
 """
 
 import argparse
@@ -22,6 +22,7 @@ from pathlib import Path
 
 import cma
 import numpy as np
+from swim_returns import episode_returns, held_drive_label, held_drive_returns
 
 from salamuscle.envs import SwimVectorEnv
 from salamuscle.report.curves import save_figure, subplots
@@ -40,17 +41,13 @@ def returns_of(env: SwimVectorEnv, weights: np.ndarray, steps: int, seed: int) -
     """Each copy's return over ``steps`` steps under its policy ``weights`` (P, 2, D + 1)."""
     low, high = env.single_action_space.low, env.single_action_space.high
     scale = _scales(env)
-    obs, _ = env.reset(seed=seed)
-    total = np.zeros(env.num_envs)
-    alive = np.ones(env.num_envs, dtype=bool)
-    for _ in range(steps):
+
+    def act(obs: np.ndarray) -> np.ndarray:
         x = np.concatenate([obs / scale, np.ones((env.num_envs, 1))], axis=1)
         z = np.einsum("pad,pd->pa", weights, x)
-        action = low + (high - low) / (1.0 + np.exp(-z))
-        obs, reward, terminated, truncated, _ = env.step(action.astype(np.float32))
-        total += np.where(alive, reward, 0.0)
-        alive &= ~(terminated | truncated)
-    return total
+        return (low + (high - low) / (1.0 + np.exp(-z))).astype(np.float32)
+
+    return episode_returns(env, act, steps, seed)
 
 
 def main() -> None:
@@ -77,10 +74,8 @@ def main() -> None:
         print(f"generation {generation}: mean {returns.mean():.3f}, best {returns.max():.3f}")
 
     # The yardstick: the chain's own drive of 1 Hz, held, on the last generation's starts.
-    held = np.zeros((args.population, 2, size // 2))
-    held[:, 0, -1] = np.log((3.5 - 1.0) / (10.0 - 3.5))  # the sigmoid's inverse at 3.5
-    baseline = returns_of(env, held, args.steps, seed=args.generations - 1).mean()
-    print(f"constant drive 3.5 (1 Hz), no turning: return {baseline:.3f}")
+    baseline = held_drive_returns(env, args.steps, seed=args.generations - 1).mean()
+    print(f"{held_drive_label(env)}: return {baseline:.3f}")
 
     with open(args.out / "returns.csv", "w", newline="", encoding="utf-8") as handle:
         writer = csv.writer(handle)

@@ -122,3 +122,17 @@ def test_without_an_energy_term_the_reward_is_the_speed():
         _, reward, _, _, info = env.step(np.array([3.5, 0.0], dtype=np.float32))
     assert info["metabolic_power_w"] == 0.0  # the engine computed no metabolic rates
     assert reward == info["speed_bl_per_s"]
+
+
+def test_the_envs_step_is_converged_where_a_swims_is_not():
+    # A start that sets off a sawtooth at the step rate at 2 ms (docs/envs.md): the env's
+    # default step gives the metabolic power of half that step, and 2 ms does not.
+    def power(dt: float) -> float:
+        env = SwimEnv(control="cpg", dt=dt)
+        env.reset(seed=4)
+        held = np.array([4.0, 0.0], np.float32)
+        return np.mean([env.step(held)[4]["metabolic_power_w"] for _ in range(50)])
+
+    default = power(SwimEnv().batch.dt)
+    assert default == pytest.approx(power(0.5 * SwimEnv().batch.dt), rel=0.02)
+    assert power(2e-3) > 2 * default  # why the env does not take a swim's 2 ms

@@ -1,9 +1,9 @@
 """The robot swimming in water as a Gymnasium environment, one copy (`SwimEnv`) or many in
 one batched engine call per step (`SwimVectorEnv`).
 
-Both step the same core (`SwimmerBatch`): the engine's muscle mode at BDF2 steps of 2 ms,
-``control_period`` s per environment step (default 20 ms, 10 engine steps), the muscles
-driven by the action held over the period:
+Both step the same core (`SwimmerBatch`): the engine's muscle mode at BDF2 steps of
+``dt`` (default `ENV_DT`, 1 ms), ``control_period`` s per environment step (default 20 ms,
+20 engine steps), the muscles driven by the action held over the period:
 
 - ``control="muscles"``: the stimulation of every muscle, (2 n_actuated,) in [0, 1],
   ordered joint by joint, left then right;
@@ -49,7 +49,7 @@ from salamuscle.model.joint import muscle_lengths
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.water import Water
-from salamuscle.simulate import DEFAULT_DT, simulate_inputs_for_muscles, still_start
+from salamuscle.simulate import simulate_inputs_for_muscles, still_start
 
 CONTROLS = ("muscles", "cpg")
 CONTROL_PERIOD = 0.02  # s: 50 Hz, a robot's control loop
@@ -57,6 +57,13 @@ ENERGY_WEIGHT = 0.01  # BL/s per W/kg
 STOP_HOLD = 0.5  # s
 START_SPREAD = 0.05  # rad: the initial joint angles are uniform in +- this
 TURNING_RANGE = 4.0
+# s: the engine's step in an env, half the swims' `DEFAULT_DT`. At 2 ms a start or a drive
+# that changes from step to step can set off a sawtooth at the step rate (joint rates of
+# 30-80 rad/s) that lasts about 1.5 s and triples the metabolic power (seed 4 at a held
+# drive of 4: 147-157 W over its first second against 35-36 W at 1 ms and at 0.5 ms, which
+# agree). A swim's step check refuses such a run; an env step of 10 engine steps cannot
+# see it, and its rewards would be the integrator's (docs/envs.md).
+ENV_DT = 1e-3
 
 
 class SwimmerBatch:
@@ -71,7 +78,7 @@ class SwimmerBatch:
         *,
         control: str = "muscles",
         control_period: float = CONTROL_PERIOD,
-        dt: float = DEFAULT_DT,
+        dt: float = ENV_DT,
         water: Water | None = None,
         energy_weight: float = ENERGY_WEIGHT,
         stop_hold: float = STOP_HOLD,
@@ -217,6 +224,7 @@ class SwimmerBatch:
         # A copy that blew up goes on from its start until it is reset: its numbers are
         # never returned as fresh ones.
         rewards = np.where(ok, rewards, 0.0)
+        speed, power = np.where(ok, speed, 0.0), np.where(ok, power, 0.0)
         info = {"speed_bl_per_s": speed, "metabolic_power_w": power, "stop_held": held_stop}
         return self.observations(), rewards, terminated, info
 
