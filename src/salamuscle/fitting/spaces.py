@@ -62,6 +62,12 @@ CPG_RANGES = {
     "feedback_lead": (0.0, 0.3),  # s: up to a 62 degree lead at 1 Hz
     "emg_wave_speed": (0.7, 2.0),  # BL per cycle
 }
+# What a space file's [cpg] table may open besides: the chain's coupling weights (1/s;
+# Ijspeert et al. 2007 use 10). The drive and its mapping are not among them: a fit at
+# one frequency cannot tell a drive's frequency from its target's (docs/fitting.md).
+CPG_KEYS = (*CPG_RANGES, "body_coupling", "contralateral_coupling")
+# The keys whose range may be one pair per joint (the CPG file's per-joint gains).
+CPG_PER_JOINT = ("feedback_phase", "feedback_amplitude", "feedback_lead")
 
 
 @dataclass(frozen=True)
@@ -103,6 +109,9 @@ class ParameterSpace:
     ranges for `EXTENSIONS` (``tissue_stiffness`` and ``tissue_damping``, N*m/rad and
     N*m*s/rad, both or neither; ``tendon_ratio``; ``fast_fraction``): per joint, or in a
     profile space one scalar pair, scaled by ``f_max_profile`` where the extension says so.
+    ``cpg``: the sets swim a CPG whose `CPG_KEYS` named here are open, each over one
+    (low, high) pair or, for the feedback gains (`CPG_PER_JOINT`), one pair of (n_joints,)
+    arrays; in `CPG_KEYS`' order.
     """
 
     name: str
@@ -148,14 +157,27 @@ class ParameterSpace:
         if np.any(np.asarray(self.l_opt[0]) <= 0):
             raise InputError(f"space {self.name!r}: l_opt must stay above 0 m.")
         for key, (low, high) in (self.cpg or {}).items():
-            if key not in CPG_RANGES:
+            if key not in CPG_KEYS:
                 raise InputError(
-                    f"space {self.name!r}: the CPG opens {', '.join(CPG_RANGES)}, not {key!r}."
+                    f"space {self.name!r}: the CPG opens {', '.join(CPG_KEYS)}, not {key!r}."
                 )
-            if not (np.isfinite(low) and np.isfinite(high) and low <= high):
+            low, high = np.asarray(low, dtype=float), np.asarray(high, dtype=float)
+            shapes = [(), (self.n_joints,)] if key in CPG_PER_JOINT else [()]
+            if low.shape not in shapes or high.shape != low.shape:
+                each = f" or one pair per joint ({self.n_joints})" if len(shapes) > 1 else ""
+                raise InputError(
+                    f"space {self.name!r}: the CPG's {key} range must be one [low, high]"
+                    f"{each}, got shapes {low.shape} and {high.shape}."
+                )
+            if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(low <= high)):
                 raise InputError(
                     f"space {self.name!r}: the CPG's {key} range must be finite with "
-                    f"low <= high, got {low!r} to {high!r}."
+                    f"low <= high, got {low.tolist()!r} to {high.tolist()!r}."
+                )
+            if key.endswith("coupling") and np.any(low < 0):
+                raise InputError(
+                    f"space {self.name!r}: the CPG's {key} must stay at or above 0 1/s, "
+                    f"got {low.tolist()!r}."
                 )
         if self.kind == "profile" and (self.f_max_profile is None or self.r_profile is None):
             raise InputError(f"space {self.name!r}: a profile space needs both profiles.")
@@ -188,7 +210,17 @@ class ParameterSpace:
         else:
             names = [f"l_opt[{j}]" for j in joints] + ["f_max_profile", "r_profile"]
             names += [ext.key + ("_profile" if ext.by_weight else "") for ext in extensions]
-        return [*names, *(f"cpg_{key}" for key in self.cpg or {}), "time_lag"]
+        return [*names, *self._cpg_names(), "time_lag"]
+
+    def _cpg_names(self) -> list[str]:
+        """The CPG's dimensions: ``cpg_KEY``, or ``cpg_KEY[j]`` for a per-joint range."""
+        names = []
+        for key, (low, _) in (self.cpg or {}).items():
+            if np.ndim(low) == 0:
+                names.append(f"cpg_{key}")
+            else:
+                names += [f"cpg_{key}[{j}]" for j in range(1, np.size(low) + 1)]
+        return names
 
     @property
     def dimension(self) -> int:
@@ -212,8 +244,8 @@ class ParameterSpace:
             low = np.concatenate([arr(self.l_opt[0]), [float(p[0]) for p in scalars]])
             high = np.concatenate([arr(self.l_opt[1]), [float(p[1]) for p in scalars]])
         cpg = list((self.cpg or {}).values())
-        low = np.concatenate([low, [p[0] for p in cpg], [0.0]])
-        high = np.concatenate([high, [p[1] for p in cpg], [1.0 / self.frequency]])
+        low = np.concatenate([low, *(np.ravel(p[0]) for p in cpg), [0.0]])
+        high = np.concatenate([high, *(np.ravel(p[1]) for p in cpg), [1.0 / self.frequency]])
         return low, high
 
     def to_physical(self, unit: np.ndarray) -> np.ndarray:
@@ -259,9 +291,18 @@ class ParameterSpace:
         if self.cpg is None:
             return None
         phys = self.to_physical(unit)
-        k = len(self.cpg)
+        k = len(self._cpg_names())
         values = phys[:, -1 - k : -1]
-        return [dict(zip(self.cpg, map(float, row), strict=True)) for row in values]
+        tables = []
+        for row in values:
+            table, at = {}, 0
+            for key, (low, _) in self.cpg.items():
+                size = np.size(low)
+                part = row[at : at + size]
+                table[key] = float(part[0]) if np.ndim(low) == 0 else part.tolist()
+                at += size
+            tables.append(table)
+        return tables
 
 
 def _profile_at(robot: Robot, profile: np.ndarray) -> np.ndarray:
@@ -344,17 +385,20 @@ def space_from_toml(path: str | Path, robot: Robot, frequency: float = 1.0) -> P
     optional ``f_max_profile``/``r_profile`` lists; default the thesis' profiles), and
     optionally ``tissue_stiffness`` and ``tissue_damping`` ranges, both or neither, and
     ``tendon_ratio`` and ``fast_fraction`` ranges, like ``f_max`` (N*m/rad, N*m*s/rad, 1,
-    1)."""
+    1), and a ``[cpg]`` table of `CPG_KEYS` ranges, each one [low, high] or, for the
+    feedback gains, one per joint."""
     where = str(path)
     data = tomlfile.load(path)
-    tomlfile.check_keys(where, data, _SPACE_KEYS | _EXTENSION_KEYS, {"kind", "f_max", "l_opt", "r"})
+    tomlfile.check_keys(
+        where, data, _SPACE_KEYS | _EXTENSION_KEYS | {"cpg"}, {"kind", "f_max", "l_opt", "r"}
+    )
     kind = data["kind"]
     if kind not in KINDS:
         raise InputError(f"{where}: kind must be one of {', '.join(KINDS)}, got {kind!r}.")
     n = robot.n_joints
 
-    def pairs(key: str, per_joint: bool) -> tuple[np.ndarray, np.ndarray]:
-        value = data[key]
+    def pairs(key: str, per_joint: bool, value=None) -> tuple[np.ndarray, np.ndarray]:
+        value = data[key] if value is None else value
         if isinstance(value, list) and len(value) == 2 and not isinstance(value[0], list):
             low, high = (tomlfile.number(where, key, v) for v in value)
             return (np.full(n, low), np.full(n, high)) if per_joint else (low, high)
@@ -382,6 +426,19 @@ def space_from_toml(path: str | Path, robot: Robot, frequency: float = 1.0) -> P
     elif "f_max_profile" in data or "r_profile" in data:
         raise InputError(f"{where}: profiles belong to a profile space, not a per-joint one.")
     extensions = {key: pairs(key, per_joint) for key in sorted(_EXTENSION_KEYS) if key in data}
+    cpg = None
+    if "cpg" in data:
+        table = data["cpg"]
+        if not isinstance(table, dict) or not table:
+            raise InputError(
+                f"{where}: cpg must be a table of the CPG's ranges ({', '.join(CPG_KEYS)})."
+            )
+        tomlfile.check_keys(f"{where} [cpg]", table, set(CPG_KEYS), set())
+        cpg = {}
+        for key in CPG_KEYS:  # a fixed order: the dimensions' and the tables'
+            if key in table:
+                each = key in CPG_PER_JOINT and not _is_pair(table[key])
+                cpg[key] = pairs(key, each, table[key])
     return ParameterSpace(
         str(data.get("name", Path(path).stem)),
         kind,
@@ -392,7 +449,13 @@ def space_from_toml(path: str | Path, robot: Robot, frequency: float = 1.0) -> P
         profiles.get("f_max_profile"),
         profiles.get("r_profile"),
         **extensions,
+        cpg=cpg,
     )
+
+
+def _is_pair(value) -> bool:
+    """Whether a TOML range is one [low, high] (else, one per joint)."""
+    return isinstance(value, list) and len(value) == 2 and not isinstance(value[0], list)
 
 
 def load_space(spec: str, robot: Robot, frequency: float = 1.0) -> ParameterSpace:

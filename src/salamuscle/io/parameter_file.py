@@ -212,6 +212,9 @@ def write_parameters(
         lines.append(f"emg_wave_speed = {speed:.17g}  # BL per cycle, the fit's EMG")
     if cpg is not None:
         lines += ["", "[cpg]  # the CPG the set was fitted with (a CPG file's keys)"]
-        lines += [f"{key} = {float(value):.17g}" for key, value in cpg.items()]
+        lines += [
+            f"{key} = {row(value) if isinstance(value, list) else f'{float(value):.17g}'}"
+            for key, value in cpg.items()
+        ]
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path
