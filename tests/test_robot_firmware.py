@@ -151,3 +151,29 @@ def test_a_dead_module_leaves_the_others_swimming():
     assert late["silent_4"].all()
     assert not late[[f"silent_{j}" for j in (1, 2, 3, 5, 6, 7, 8)]].to_numpy().any()
     assert sum(run.emulator.dropped.values()) == 0
+
+
+def test_the_set_fitted_for_the_robot_swims_on_the_modules_as_fitted():
+    # `fitted-robot` was fitted with the modules' armature in the engine: on the emulated
+    # modules (default latencies, 1 kHz) it swims close to the error the engine gives it
+    # with that armature, and that error beats the plain fit's there.
+    duration, transient = 6.0, 3.0
+    target = thesis_target()
+
+    def engine_error(name: str) -> float:
+        params, _ = load_parameters(name, ROBOT)
+        emg = ReconstructedEMG.for_robot(ROBOT, fitted_emg_wave_speed(name), frequency=1.0)
+        traj = simulate(
+            ROBOT, params, emg, duration, motor_armature=defaults.MOTOR_ARMATURE,
+            record_muscles=False,
+        )  # fmt: skip
+        return analysis.trajectory_error(traj, target, transient, 1.0)[0]
+
+    simulated = engine_error("fitted-robot")
+    assert simulated < engine_error("fitted")
+    params, _ = load_parameters("fitted-robot", ROBOT)
+    emg = ReconstructedEMG.for_robot(ROBOT, fitted_emg_wave_speed("fitted-robot"), frequency=1.0)
+    drive = Drive(ROBOT, "muscle", params, emg, inertia=joint_inertia(ROBOT))
+    run = emulate(ROBOT, drive, LoopSettings(duration_s=duration, architecture="modules"))
+    emulated = analysis.trajectory_error(run.trajectory, target, transient, 1.0)[0]
+    assert emulated < 1.15 * simulated

@@ -29,6 +29,9 @@ def test_a_small_study_writes_its_report(tmp_path):
     runs = {(r["architecture"], r["period_ms"]): r for r in data["architectures"]["runs"]}
     assert runs[("modules", 8.0)]["error_ratio"] < 1.25  # issue 23's goal, at the default
     assert runs[("modules", 50.0)]["error"] < runs[("head", 50.0)]["error"]
+    sets = {r["set"]: r for r in data["architectures"]["sets"]}
+    assert sets["fitted-robot"]["modules_ratio"] < 1.15
+    assert sets["fitted-robot"]["error"] < sets["fitted"]["error"]
     module_faults = {r["fault"]: r for r in data["architectures"]["faults"]}
     assert module_faults["20 % of broadcasts lost"]["error_ratio"] < 1.25
     assert module_faults["90 % of broadcasts lost"]["silent_module_ticks"] > 0

@@ -44,7 +44,11 @@ BitrateOption = Annotated[int | None, typer.Option("--bitrate", help="Bus bit ra
 DbcOption = Annotated[Path | None, typer.Option("--dbc", help="The modules' DBC file.")]
 ModeOption = Annotated[str, typer.Option(help="muscle, pd (joint wave tracking) or passive.")]
 ParamsOption = Annotated[
-    str, typer.Option(help="Muscle parameters: robot-test, fitted or a TOML file.")
+    str,
+    typer.Option(
+        help="Muscle parameters: robot-test, fitted, fitted-robot (fitted with the motors' "
+        "armature) or a TOML file."
+    ),
 ]
 FrequencyOption = Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")]
 LagOption = Annotated[

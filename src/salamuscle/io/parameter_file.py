@@ -16,7 +16,8 @@
 `salamuscle swim --params FILE` reads it; fitting runs export the same format. Named sets
 ship with the package (`NAMED_SETS`): ``fitted``, a fit of the salamander robot with its
 tail to the thesis' target at 1 Hz (docs/fitting.md says how it was made and how to make
-it again), and ``robot-test``, the thesis' robot-test muscles (chapter 5).
+it again), ``fitted-robot``, the same fit with the robot's motors' armature in the engine
+(docs/robot.md), and ``robot-test``, the thesis' robot-test muscles (chapter 5).
 """
 
 from __future__ import annotations
@@ -90,6 +91,15 @@ NAMED_SETS = {
             tail=True,
             frequency=1.0,
             file="fitted_salamander_1hz.toml",
+        ),
+        NamedSet(
+            "fitted-robot",
+            "the same fit made with the robot's motors in the engine (fit --motor-armature "
+            "0.005): what the emulated modules swim at 1.06x its error",
+            robot="salamander",
+            tail=True,
+            frequency=1.0,
+            file="fitted_robot_salamander_1hz.toml",
         ),
         NamedSet(
             "robot-test",

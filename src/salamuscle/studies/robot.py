@@ -212,11 +212,12 @@ def fault_runs(plan: Plan, robot=None, progress=lambda text: None) -> list[dict]
     return rows
 
 
-def _fitted_drive(robot) -> Drive:
-    """The shipped fitted set with the EMG it was fitted with, at 1 Hz, the implicit law
-    and the modules' armature: what `salamuscle robot emulate --params fitted` drives."""
-    params, _ = load_parameters("fitted", robot)
-    emg = ReconstructedEMG.for_robot(robot, fitted_emg_wave_speed("fitted"), frequency=1.0)
+def _fitted_drive(robot, name: str = "fitted") -> Drive:
+    """The shipped set ``name`` (``fitted``, or ``fitted-robot``: fitted with the modules'
+    armature) with the EMG it was fitted with, at 1 Hz, the implicit law and the modules'
+    armature: what `salamuscle robot emulate --params NAME` drives."""
+    params, _ = load_parameters(name, robot)
+    emg = ReconstructedEMG.for_robot(robot, fitted_emg_wave_speed(name), frequency=1.0)
     inertia = joint_inertia(robot, defaults.MOTOR_ARMATURE)
     return Drive(robot, "muscle", params, emg, inertia=inertia)
 
@@ -289,6 +290,25 @@ def architecture_study(
                 continue
             row = {"architecture": architecture, "period_ms": period * 1e3}
             rows.append(row | _architecture_row(run, seconds, engine_row["error"]))
+    sets = [{"set": "fitted"} | engine_row]
+    progress("architectures: the set fitted for the robot")
+    robot_fit = _fitted_drive(robot, "fitted-robot")
+    engine = simulate(
+        robot,
+        robot_fit.params,
+        robot_fit.stimulation,
+        seconds,
+        motor_armature=defaults.MOTOR_ARMATURE,
+        record_muscles=False,
+    )
+    sets.append({"set": "fitted-robot"} | _swum(engine, seconds))
+    for row in sets:
+        for architecture in ARCHITECTURES:
+            loop = LoopSettings(duration_s=seconds, architecture=architecture)
+            run = emulate(robot, _fitted_drive(robot, row["set"]), loop)
+            error = _swum(run.trajectory, seconds)["error"]
+            row[f"{architecture}_error"] = error
+            row[f"{architecture}_ratio"] = error / row["error"]
     faults = []
     for name, fault in MODULE_FAULTS if with_faults else ():
         progress(f"architectures: modules, {name}")
@@ -302,7 +322,7 @@ def architecture_study(
             | _architecture_row(run, seconds, engine_row["error"])
             | {"silent_module_ticks": int(silent)}
         )
-    return {"engine": engine_row, "runs": rows, "faults": faults}
+    return {"engine": engine_row, "runs": rows, "sets": sets, "faults": faults}
 
 
 # The CPG of the CPG study: the chain at 1 Hz with the stretch feedback on, so that the
@@ -586,7 +606,9 @@ def _architecture_section(study: dict, figure: Path):
             "computes its own muscles at 1 kHz from its own angle, clamps its torque and "
             "falls to zero without a broadcast for 0.1 s (docs/robot.md). The engine's "
             f"muscle mode with the modules' armature scores {engine['error']:.3f} "
-            f"(U = {engine['speed_bl_per_s']:.3f} BL/s).",
+            f"(U = {engine['speed_bl_per_s']:.3f} BL/s). 'fitted-robot' is the same fit "
+            "made with the modules' armature in the engine (fit --motor-armature 0.005): "
+            "what is fitted is what the robot can swim.",
         ],
         tables=[
             Table(
@@ -604,6 +626,21 @@ def _architecture_section(study: dict, figure: Path):
                         "yes" if r["stable"] else "no",
                     ]
                     for r in study["runs"]
+                ],
+            ),
+            Table(
+                "What is fitted against what the robot swims (8 ms)",
+                ["set", "engine, armature", "head", "x engine", "modules", "x engine"],
+                [
+                    [
+                        r["set"],
+                        r["error"],
+                        r["head_error"],
+                        r["head_ratio"],
+                        r["modules_error"],
+                        r["modules_ratio"],
+                    ]
+                    for r in study["sets"]
                 ],
             ),
             Table(
