@@ -9,7 +9,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 from clirun import cli
-from scipy.interpolate import interp1d
 
 from salamuscle import analysis
 from salamuscle.base.errors import InputError
@@ -65,26 +64,15 @@ def test_modules_exchanging_their_oscillators_integrate_the_chains_equations():
     cpg = CPG.for_robot(ROBOT, 1.0, feedback_phase=5.0, feedback_amplitude=0.25, feedback_lead=0.1)
     duration = 3.0
     state = chain_over_bus(cpg, 1, duration, travelling_wave)
-    # Each module holds its tick's reading over the tick before it, as scipy does here.
-    times = np.arange(1, round(duration / H) + 1) * H
-    angles = np.array([travelling_wave(t)[0] for t in times])
-    rates = np.array([travelling_wave(t)[1] for t in times])
-
-    def held(values):
-        return interp1d(
-            np.concatenate([[0.0], times]),
-            np.concatenate([values[:1], values]),
-            kind="next",
-            axis=0,
-            bounds_error=False,
-            fill_value=(values[0], values[-1]),
-        )
-
-    angle, rate = held(angles), held(rates)
+    # Each module reads its joint at its tick and holds that over the tick before: to
+    # second order in the tick, the smooth wave read half a tick ahead.
     rest, r = ROBOT.segment_lengths, PARAMS.r[0]
-    reference = integrate(
-        cpg, duration, H, stretch=lambda t: muscle_stretch(angle(t), rest, r, rate(t), 0.1)
-    )
+
+    def stretch(t):
+        angle, rate = travelling_wave(t + 0.5 * H)
+        return muscle_stretch(angle, rest, r, rate, 0.1)
+
+    reference = integrate(cpg, duration, H, stretch=stretch, rtol=1e-8, atol=1e-10)
     np.testing.assert_allclose(state[:, 0], reference.phase[-1], atol=5e-3)
     np.testing.assert_allclose(state[:, 1], reference.amplitude[-1], atol=1e-5)
     # the feedback did move the oscillators: the comparison is not of two free chains
