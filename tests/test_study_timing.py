@@ -236,6 +236,24 @@ def test_the_extensions_campaign_covers_tendons_fibres_and_tissue_and_builds():
         config.build()  # every space and setting is accepted before a run starts
 
 
+def test_the_cpg_campaign_separates_the_feedback_from_the_wave_speed_and_builds():
+    from salamuscle.fitting.campaign import load_campaign
+
+    runs = [c for _, c in load_campaign("examples/timing_campaign_cpg.toml").runs]
+    assert len(runs) == 12 and {c.seed for c in runs} == {1, 2, 3}
+    assert all(c.timing_weight == 1.0 for c in runs)
+    opened = {}
+    for config in runs:
+        space, _ = config.build()  # every space and setting is accepted
+        opened[config.space] = set(space.cpg or {})
+    assert opened["full"] == set()
+    assert opened["examples/spaces/full_cpg_wave.toml"] == {"emg_wave_speed"}
+    assert "emg_wave_speed" not in opened["examples/spaces/full_cpg_feedback.toml"]
+    assert opened["examples/spaces/full_cpg_both.toml"] == (
+        opened["examples/spaces/full_cpg_feedback.toml"] | {"emg_wave_speed"}
+    )
+
+
 def test_an_onset_at_the_longest_length_is_not_counted_as_lengthening():
     """Onsets a sample before the longest length (-0.01 cycle) are at it, within the
     timing's resolution: the rear half does not count as lengthening until the onsets lie
