@@ -216,8 +216,10 @@ class EmulatedRobot:
         self.module_log: dict[int, list] = {ident: [] for ident in self.firmware}
         state_bytes = self.codec.frame_bytes("oscillator_state")
         for ident, module_firmware in self.firmware.items():
-            # The firmware knows its own bus: an oscillator frame's time on it.
+            # The firmware knows its own bus: an oscillator frame's time on it, and how
+            # many broadcasts the frame's sync tells apart.
             module_firmware.frame_s = self.frame_s[state_bytes] if state_bytes else 0.0
+            module_firmware.syncs = self.codec.syncs
             module_firmware.warm_up()
             self._schedule(0.0, "tick", ident)
         self._keep()

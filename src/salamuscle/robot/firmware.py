@@ -48,8 +48,9 @@ from salamuscle.robot.module_cpg import ModuleOscillators
 
 RATE_HZ = 1000.0  # a module's loop: the firmware rate of a joint module (issue 23)
 SILENCE_S = 0.1  # zero torque after this long without a broadcast
-# The drive broadcasts an oscillator frame's sync tells apart (its 3 bits), and the oldest a
-# stamped state may be when it comes (s): an older one counts from a broadcast 8 before.
+# The drive broadcasts an oscillator frame's sync tells apart (the DBC's 3 bits), and the
+# oldest a stamped state may be when it comes (s): an older one counts from a broadcast
+# 8 before.
 SYNCS = 8
 STAMP_AGE_S = 0.02
 
@@ -128,7 +129,10 @@ class ModuleFirmware:
             self._bursts = (stimulation.frequency, onsets, duty, stimulation.amplitude)
         self._heard: float | None = None  # local time of the last broadcast
         self._next_state: float | None = None  # local time of the next oscillator frame
-        self._syncs: dict[int, float] = {}  # drive broadcast seq % SYNCS -> local time
+        # How many drive broadcasts an oscillator frame's sync tells apart: the bus's
+        # (`salamuscle.robot.codec.Codec.syncs`, which the emulator sets), 8 in the DBC.
+        self.syncs = SYNCS
+        self._syncs: dict[int, float] = {}  # drive broadcast seq % syncs -> local time
         self._sync: int | None = None  # the last one's
         self.activation = np.zeros((1, 2))
         self.activation_fast = np.zeros((1, 2))
@@ -177,12 +181,12 @@ class ModuleFirmware:
         self.oscillators.start(time)
         self._heard = float(time)
         self._override = None
-        self._syncs[sequence % SYNCS] = float(time)
-        self._sync = sequence % SYNCS
+        self._syncs[sequence % self.syncs] = float(time)
+        self._sync = sequence % self.syncs
 
     def state_frame(self) -> tuple[tuple[float, float], tuple[float, float], int, float | None]:
         """What the module's oscillator frame carries now: phases (cycles) and amplitudes
-        (left, right), the sync (the last drive broadcast's seq modulo `SYNCS`) and the
+        (left, right), the sync (the last drive broadcast's seq modulo ``syncs``) and the
         stamp, s from that broadcast to the oscillators' time (None before any)."""
         oscillators = self.oscillators
         phases, amplitudes = oscillators.frame_values()
