@@ -125,7 +125,9 @@ def main() -> None:
         f"(fast share 0.3) {typed:.1f} us; tendons (ratio 0.3) {units:.1f} us"
     )
     print(f"one module's loop (the modules architecture, Python reference): {tick:.1f} us")
-    study = architecture_study(Plan(broadcast_periods=(defaults.PERIOD_S,)), with_faults=False)
+    study = architecture_study(
+        Plan(broadcast_periods=(defaults.PERIOD_S,)), with_faults=False, with_sets=False
+    )
     errors = {r["architecture"]: r for r in study["runs"]}
     print(
         f"the shipped fitted set, 10 s at {defaults.PERIOD_S * 1e3:g} ms, default latencies: "

@@ -253,25 +253,40 @@ def _architecture_row(run: EmulatedRun, seconds: float, engine_error: float) -> 
     }
 
 
-def architecture_study(
-    plan: Plan, robot=None, progress=lambda text: None, with_faults: bool = True
-) -> dict:
-    """The fitted set on the emulated robot with the muscles in the head and in the modules
-    (issue 23, thesis 6.6), at each broadcast period of ``plan``, against the engine's
-    muscle mode with the modules' armature; then (``with_faults``) the modules
-    architecture with faults."""
-    robot = morphology.preset("salamander") if robot is None else robot
-    seconds = plan.architecture_s
-    reference = _fitted_drive(robot)
-    progress("architectures: the engine's muscle mode")
-    engine = simulate(
+def _engine_swim(robot, params, stimulation, seconds: float):
+    """The engine's swim of ``params`` on ``stimulation`` (an EMG or a CPG) for
+    ``seconds`` with the modules' armature: the reference the emulated robot is held to."""
+    return simulate(
         robot,
-        reference.params,
-        reference.stimulation,
+        params,
+        stimulation,
         seconds,
         motor_armature=defaults.MOTOR_ARMATURE,
         record_muscles=False,
     )
+
+
+# The shipped sets the study sets side by side: the plain fit and the fit for the robot.
+SETS = ("fitted", "fitted-robot")
+
+
+def architecture_study(
+    plan: Plan,
+    robot=None,
+    progress=lambda text: None,
+    with_faults: bool = True,
+    with_sets: bool = True,
+) -> dict:
+    """The fitted set on the emulated robot with the muscles in the head and in the modules
+    (issue 23, thesis 6.6), at each broadcast period of ``plan``, against the engine's
+    muscle mode with the modules' armature; then (``with_sets``) each of `SETS` in the
+    engine and on both architectures at the default period, and (``with_faults``) the
+    modules architecture with faults."""
+    robot = morphology.preset("salamander") if robot is None else robot
+    seconds = plan.architecture_s
+    reference = _fitted_drive(robot)
+    progress("architectures: the engine's muscle mode")
+    engine = _engine_swim(robot, reference.params, reference.stimulation, seconds)
     engine_row = _swum(engine, seconds)
     rows = []
     for architecture in ARCHITECTURES:
@@ -290,25 +305,32 @@ def architecture_study(
                 continue
             row = {"architecture": architecture, "period_ms": period * 1e3}
             rows.append(row | _architecture_row(run, seconds, engine_row["error"]))
-    sets = [{"set": "fitted"} | engine_row]
-    progress("architectures: the set fitted for the robot")
-    robot_fit = _fitted_drive(robot, "fitted-robot")
-    engine = simulate(
-        robot,
-        robot_fit.params,
-        robot_fit.stimulation,
-        seconds,
-        motor_armature=defaults.MOTOR_ARMATURE,
-        record_muscles=False,
-    )
-    sets.append({"set": "fitted-robot"} | _swum(engine, seconds))
-    for row in sets:
+    sets = []
+    for name in SETS if with_sets else ():
+        progress(f"architectures: the set {name}")
+        drive = _fitted_drive(robot, name)
+        row = {"set": name} | (
+            engine_row
+            if name == "fitted"
+            else _swum(_engine_swim(robot, drive.params, drive.stimulation, seconds), seconds)
+        )
         for architecture in ARCHITECTURES:
-            loop = LoopSettings(duration_s=seconds, architecture=architecture)
-            run = emulate(robot, _fitted_drive(robot, row["set"]), loop)
-            error = _swum(run.trajectory, seconds)["error"]
+            # The plain fit at the default period is one of the runs above already.
+            done = [
+                r["error"]
+                for r in rows
+                if name == "fitted"
+                and r["architecture"] == architecture
+                and r["period_ms"] == defaults.PERIOD_S * 1e3
+            ]
+            if done:
+                error = done[0]
+            else:
+                loop = LoopSettings(duration_s=seconds, architecture=architecture)
+                error = _swum(emulate(robot, drive, loop).trajectory, seconds)["error"]
             row[f"{architecture}_error"] = error
             row[f"{architecture}_ratio"] = error / row["error"]
+        sets.append(row)
     faults = []
     for name, fault in MODULE_FAULTS if with_faults else ():
         progress(f"architectures: modules, {name}")
@@ -372,14 +394,7 @@ def module_cpg_study(plan: Plan, robot=None, progress=lambda text: None) -> dict
         feedback_phase=MODULE_CPG_FEEDBACK,
     )  # fmt: skip
     progress("CPG in the modules: the engine")
-    engine = simulate(
-        robot,
-        reference.params,
-        cpg,
-        seconds,
-        motor_armature=defaults.MOTOR_ARMATURE,
-        record_muscles=False,
-    )
+    engine = _engine_swim(robot, reference.params, cpg, seconds)
     engine_row = _swum(engine, seconds) | {
         "frequency_hz": float(engine.oscillator_frequency[0]),
         "locking_error_cycles": _locking_error(engine, cpg, seconds),
