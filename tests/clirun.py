@@ -27,3 +27,39 @@ def cli(*args, cwd: Path | None = None) -> Done:
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         raise result.exception  # a crash is a crash, not an exit status to compare
     return Done(result.exit_code, result.stdout, result.stderr)
+
+
+@dataclass(frozen=True)
+class FitSwum:
+    """A small fit's export and its swim: the exported parameter file, the swim's
+    metrics.json and the fit's own best error."""
+
+    exported: Path
+    metrics: dict
+    fitted_error: float
+
+
+def fit_export_swim(folder: Path, space, name: str) -> FitSwum:
+    """`fit` on ``space`` (6 x 2 CMA-ES, 6 s swims at BDF2 2 ms), `runs export` of its best
+    set, then `swim` of the export, all under ``folder``; each command must exit 0."""
+    import json
+
+    from salamuscle.fitting.store import RunStore
+
+    store, exported = folder / "runs.sqlite", folder / "best.toml"
+    fitted = cli(
+        "fit", "--space", space, "--population", "6", "--iterations", "2",
+        "--duration", "6", "--transient", "3", "--dt", "0.002", "--integrator", "bdf2",
+        "--store", store, "--name", name,
+    )  # fmt: skip
+    assert fitted.returncode == 0, fitted.stderr
+    done = cli("runs", "export", name, "--store", store, "--out", exported)
+    assert done.returncode == 0, done.stderr
+    swum = cli(
+        "swim", "--params", exported, "--duration", "6", "--transient", "3",
+        "--no-animation", "--no-step-check", "--out", folder / "swim",
+    )  # fmt: skip
+    assert swum.returncode == 0, swum.stderr
+    metrics = json.loads((folder / "swim" / "metrics.json").read_text())
+    best = RunStore(store).run(name).best_evaluation["error"]
+    return FitSwum(exported, metrics, best)

@@ -249,30 +249,15 @@ def test_a_bad_cpg_file_exits_2_in_one_sentence(tmp_path, text, message):
 def test_a_cpg_fit_exports_its_cpg_and_swims_its_own_error(tmp_path):
     """Fit on `full+cpg` (each set its own feedback gains and wave speed), export, swim:
     the exported file carries the CPG, and the swim scores the fit's error."""
-    from clirun import cli
+    from clirun import fit_export_swim
 
-    from salamuscle.fitting.store import RunStore
     from salamuscle.io.parameter_file import fitted_cpg
 
-    store, exported = tmp_path / "runs.sqlite", tmp_path / "best.toml"
-    fitted = cli(
-        "fit", "--space", "full+cpg", "--population", "6", "--iterations", "2",
-        "--duration", "6", "--transient", "3", "--dt", "0.002", "--integrator", "bdf2",
-        "--store", store, "--name", "c",
-    )  # fmt: skip
-    assert fitted.returncode == 0, fitted.stderr
-    assert cli("runs", "export", "c", "--store", store, "--out", exported).returncode == 0
-    table = fitted_cpg(exported)
+    done = fit_export_swim(tmp_path, "full+cpg", "c")
+    table = fitted_cpg(done.exported)
     assert set(table) == {"feedback_phase", "feedback_amplitude", "feedback_lead", "emg_wave_speed"}
-    swum = cli(
-        "swim", "--params", exported, "--duration", "6", "--transient", "3",
-        "--no-animation", "--no-step-check", "--out", tmp_path / "swim",
-    )  # fmt: skip
-    assert swum.returncode == 0, swum.stderr
-    metrics = json.loads((tmp_path / "swim" / "metrics.json").read_text())
-    assert metrics["run"]["cpg"]["feedback_phase_rad_s"] == [table["feedback_phase"]] * 8
-    best = RunStore(store).run("c").best_evaluation["error"]
-    assert metrics["error"] == pytest.approx(best, rel=1e-9)
+    assert done.metrics["run"]["cpg"]["feedback_phase_rad_s"] == [table["feedback_phase"]] * 8
+    assert done.metrics["error"] == pytest.approx(done.fitted_error, rel=1e-9)
 
 
 def test_a_cpg_fits_timing_is_the_timing_its_swim_measures():

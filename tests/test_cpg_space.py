@@ -2,11 +2,9 @@
 chain's coupling weights, their dimensions and tables, the CPGs the fit swims, the fit's
 export swum at its own error, and bad ranges refused in one sentence."""
 
-import json
-
 import numpy as np
 import pytest
-from clirun import cli
+from clirun import fit_export_swim
 
 from salamuscle.base.errors import InputError
 from salamuscle.fitting.objective import Objective
@@ -77,27 +75,12 @@ def test_a_bad_cpg_range_is_refused_in_one_sentence(tmp_path, table, words):
 
 
 def test_a_fit_on_the_open_cpg_exports_it_and_swims_its_own_error(tmp_path):
-    from salamuscle.fitting.store import RunStore
     from salamuscle.io.parameter_file import fitted_cpg
 
-    space = write_space(tmp_path)
-    store, exported = tmp_path / "runs.sqlite", tmp_path / "best.toml"
-    fitted = cli(
-        "fit", "--space", space, "--population", "6", "--iterations", "2",
-        "--duration", "6", "--transient", "3", "--dt", "0.002", "--integrator", "bdf2",
-        "--store", store, "--name", "open",
-    )  # fmt: skip
-    assert fitted.returncode == 0, fitted.stderr
-    assert cli("runs", "export", "open", "--store", store, "--out", exported).returncode == 0
-    table = fitted_cpg(exported)
+    done = fit_export_swim(tmp_path, write_space(tmp_path), "open")
+    table = fitted_cpg(done.exported)
     assert set(table) == {"feedback_phase", "body_coupling", "contralateral_coupling"}
     assert len(table["feedback_phase"]) == 8
-    swum = cli(
-        "swim", "--params", exported, "--duration", "6", "--transient", "3",
-        "--no-animation", "--no-step-check", "--out", tmp_path / "swim",
-    )  # fmt: skip
-    assert swum.returncode == 0, swum.stderr
-    metrics = json.loads((tmp_path / "swim" / "metrics.json").read_text())
-    assert metrics["run"]["cpg"]["feedback_phase_rad_s"] == pytest.approx(table["feedback_phase"])
-    best = RunStore(store).run("open").best_evaluation["error"]
-    assert metrics["error"] == pytest.approx(best, rel=1e-9)
+    cpg = done.metrics["run"]["cpg"]
+    assert cpg["feedback_phase_rad_s"] == pytest.approx(table["feedback_phase"])
+    assert done.metrics["error"] == pytest.approx(done.fitted_error, rel=1e-9)
