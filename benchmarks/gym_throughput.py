@@ -3,7 +3,7 @@ its single env and against MuJoCo's Swimmer-v5 vector env, in the same run.
 
 salamuscle: `salamuscle.envs.SwimVectorEnv`, the salamander robot with its tail and the
 fitted muscles, per-muscle stimulation actions (``--control muscles``) or the CPG's drive
-and turning (``--control cpg``), 20 ms per env step (20 BDF2 steps of the env's 1 ms;
+and turning (``--control cpg``), 20 ms per env step (10 BDF2 steps of the env's 2 ms;
 ``--dt`` another); all copies in one engine call per step. SyncVectorEnv: the same copies
 as `SwimEnv` objects stepped one after another (one engine call each). MuJoCo:
 ``gymnasium.make_vec("Swimmer-v5", num_envs, vectorization_mode="sync")``, 40 ms per env
@@ -15,7 +15,7 @@ env_steps_per_second=X sync_env_steps_per_second=Y mujoco_env_steps_per_second=Z
 ratio_vs_sync=X/Y ratio_vs_mujoco=X/Z
 
     python benchmarks/gym_throughput.py [--envs 256] [--steps 200] [--control muscles|cpg]
-        [--sync-steps 10] [--repeats 3] [--energy-weight 0.01] [--dt 0.001]
+        [--sync-steps 10] [--repeats 3] [--energy-weight 0.01] [--dt S]
 
 Each side is timed ``--repeats`` times and its fastest run counts (this machine's speed
 varies within minutes). An env step of the swimmer simulates half as long as one of
@@ -29,7 +29,6 @@ import gymnasium as gym
 import numpy as np
 
 from salamuscle.envs import SwimEnv, SwimVectorEnv
-from salamuscle.envs.swimmer import ENV_DT
 
 
 def _rate(env, actions, repeats: int) -> float:
@@ -58,7 +57,9 @@ def main() -> None:
         default=0.01,
         help="the reward's energy weight; 0 skips the metabolic model (docs/envs.md)",
     )
-    parser.add_argument("--dt", type=float, default=ENV_DT, help="the engine's step (s)")
+    parser.add_argument(
+        "--dt", type=float, default=None, help="the engine's step (s); default the robot's"
+    )
     args = parser.parse_args()
     options = {"control": args.control, "energy_weight": args.energy_weight, "dt": args.dt}
 

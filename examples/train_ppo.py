@@ -1,7 +1,7 @@
 """Train a policy on the swimmer with Stable-Baselines3's PPO.
 
     python examples/train_ppo.py OUT_DIR [--timesteps 600000] [--envs 16] [--steps 150]
-        [--seed 0] [--eval-episodes 16] [--dt 0.001] [--threads 1]
+        [--seed 0] [--eval-episodes 16] [--dt S] [--threads 1]
 
 PPO ("MlpPolicy": two layers of 64, tanh) sets the CPG's drive and turning
 (`salamuscle/SwimCPG-v0`) from the observation. Its ``--envs`` swimmers are the copies of
@@ -10,10 +10,10 @@ one `SwimmerBatch`, one batched engine call per env step, behind SB3's `VecEnv` 
 ``--steps`` steps (150: 3 s from rest, as in ``train_policy.py``), and a rollout is one
 episode of each copy.
 
-The engine's step is the env's, 1 ms (``--dt``): at 2 ms a drive that changes from step to
-step, as an exploring policy's does, costs metabolic power that halving the step takes away
-(docs/envs.md, "With Stable-Baselines3's PPO"), and PPO learns to avoid that instead of
-learning to swim.
+The engine's step is the env's (a swim's 2 ms; ``--dt`` another). Before the engine's
+force-velocity chord (docs/engine.md, "The force-velocity kink") a drive that changed from
+step to step set off a sawtooth at 2 ms whose metabolic cost PPO learnt to avoid instead of
+learning to swim (docs/envs.md, "The env's engine step").
 
 The script evaluates the deterministic policy before training and after, on the same
 ``--eval-episodes`` starts (seeds 10000 + i), and prints for scale the return of the
@@ -52,7 +52,6 @@ except ImportError as missing:
 from swim_returns import episode_returns, held_drive_label, held_drive_returns
 
 from salamuscle.envs import SwimmerBatch, SwimVectorEnv
-from salamuscle.envs.swimmer import ENV_DT
 from salamuscle.report.curves import save_figure, subplots
 
 EVAL_SEED = 10_000  # the evaluation's starts: seeds EVAL_SEED + i, none of training's
@@ -176,7 +175,12 @@ def main() -> None:
     parser.add_argument("--steps", type=int, default=150)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--eval-episodes", type=int, default=16)
-    parser.add_argument("--dt", type=float, default=ENV_DT, help="the engine's step (s)")
+    parser.add_argument(
+        "--dt",
+        type=float,
+        default=None,
+        help="the engine's step (s); default the robot's",
+    )
     parser.add_argument("--threads", type=int, default=1, help="the engine's and torch's")
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)

@@ -12,7 +12,7 @@ from salamuscle.envs import SwimEnv, SwimVectorEnv
 from salamuscle.io.parameter_file import default_set
 from salamuscle.model import morphology
 from salamuscle.model.cpg import CPG
-from salamuscle.simulate import simulate
+from salamuscle.simulate import DEFAULT_DT, simulate
 
 
 @pytest.mark.parametrize("env_id", ["salamuscle/Swim-v0", "salamuscle/SwimCPG-v0"])
@@ -124,15 +124,33 @@ def test_without_an_energy_term_the_reward_is_the_speed():
     assert reward == info["speed_bl_per_s"]
 
 
-def test_the_envs_step_is_converged_where_a_swims_is_not():
-    # A start that sets off a sawtooth at the step rate at 2 ms (docs/envs.md): the env's
-    # default step gives the metabolic power of half that step, and 2 ms does not.
+def test_the_envs_step_is_a_swims_and_gives_the_rewards_of_half_of_it():
+    # A start (seed 4, a held drive of 4) and an exploring drive that, before the engine's
+    # force-velocity chord, set off a sawtooth at the step rate at 2 ms: 3-4 times the
+    # metabolic power of 1 ms, a return of -6.5 against 24.7 (docs/envs.md).
+    assert SwimEnv().batch.dt == DEFAULT_DT
+
     def power(dt: float) -> float:
         env = SwimEnv(control="cpg", dt=dt)
         env.reset(seed=4)
         held = np.array([4.0, 0.0], np.float32)
         return np.mean([env.step(held)[4]["metabolic_power_w"] for _ in range(50)])
 
-    default = power(SwimEnv().batch.dt)
-    assert default == pytest.approx(power(0.5 * SwimEnv().batch.dt), rel=0.02)
-    assert power(2e-3) > 2 * default  # why the env does not take a swim's 2 ms
+    assert power(DEFAULT_DT) == pytest.approx(power(0.5 * DEFAULT_DT), rel=0.01)
+
+    def exploring(dt: float) -> tuple[float, float]:
+        env = SwimVectorEnv(8, control="cpg", dt=dt)
+        env.reset(seed=0)
+        rng = np.random.default_rng(0)
+        low, high = env.single_action_space.low[0], env.single_action_space.high[0]
+        total, watts = 0.0, 0.0
+        for _ in range(75):
+            drive = np.clip(rng.normal(3.5, 0.5, 8), low, high)
+            _, rewards, _, _, info = env.step(np.stack([drive, np.zeros(8)], axis=1))
+            total += rewards.mean()
+            watts += info["metabolic_power_w"].mean() / 75
+        return total, watts
+
+    (coarse, coarse_w), (fine, fine_w) = exploring(DEFAULT_DT), exploring(0.5 * DEFAULT_DT)
+    assert coarse == pytest.approx(fine, rel=0.03)
+    assert coarse_w == pytest.approx(fine_w, rel=0.01)

@@ -512,18 +512,19 @@ def test_a_fit_searches_at_the_step_and_integrator_its_swim_takes():
 
 
 def test_a_fit_whose_every_set_blows_up_stops_with_one_sentence(tmp_path):
-    """realistic-30's light links are not stable at Euler 4 ms (the search step before the
-    fit searched at the swim's): the run is refused at its first iteration instead of
-    ending 'done' with fitness 0."""
+    """realistic-30's light links are not stable at Euler 50 ms (they stay finite up to
+    20 ms since the step takes the force-velocity chord, docs/engine.md; before it, not at
+    4 ms): the run is refused at its first iteration instead of ending 'done' with
+    fitness 0."""
     store = tmp_path / "runs.sqlite"
     refused = run(
         "fit", "--robot", "realistic-30", "--population", "4", "--iterations", "2",
-        "--duration", "3", "--transient", "1", "--dt", "0.004", "--integrator", "euler",
+        "--duration", "3", "--transient", "1", "--dt", "0.05", "--integrator", "euler",
         "--store", store, "--name", "r30",
     )  # fmt: skip
     assert refused.returncode == 2, refused.stdout
     assert "all of the 4 sets of iteration 1 stopped being finite" in refused.stderr
-    assert "4 ms with euler" in refused.stderr and "Traceback" not in refused.stderr
+    assert "50 ms with euler" in refused.stderr and "Traceback" not in refused.stderr
     with RunStore(store) as runs:
         record = runs.run("r30")
     assert record.status == "stopped" and record.iterations == 0

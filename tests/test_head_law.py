@@ -10,7 +10,9 @@ from salamuscle import analysis
 from salamuscle.base.errors import InputError
 from salamuscle.io.parameter_file import load_parameters
 from salamuscle.model.emg import ReconstructedEMG
+from salamuscle.model.joint import length_rate, muscle_lengths
 from salamuscle.model.morphology import salamander
+from salamuscle.model.muscle import muscle_force
 from salamuscle.model.target import thesis_target
 from salamuscle.robot.controller import LoopSettings
 from salamuscle.robot.drive import Drive, implicit_torque, joint_inertia
@@ -46,10 +48,13 @@ def test_the_implicit_law_is_the_backward_euler_damper():
 
 
 def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
-    """The drive's c = -dtau/dtheta' and k = -dtau/dtheta of its explicit torque, against
-    central differences, on the fitted muscles half active. Like the engine's, k leaves out
-    what the angle does to the muscles' velocity (v = r/2 sec^2(theta/2) theta'), so it is
-    checked where the joints are still."""
+    """The drive's c = -dtau/dtheta' and k = -dtau/dtheta of its explicit torque, on the
+    fitted muscles half active. k against central differences of the torque; like the
+    engine's, it leaves out what the angle does to the muscles' velocity
+    (v = r/2 sec^2(theta/2) theta'), so it is checked where the joints are still. c from
+    the public muscle force: a shortening muscle's slope is its derivative in v (central
+    differences), a lengthening one's the chord to v = 0 (docs/engine.md, "The chord to
+    the kink"); tau = r/2 (F_left - F_right) and v_left = -v_right = dl_right/dtheta theta'."""
     fitted, _ = load_parameters("fitted", ROBOT)
     drive = Drive(ROBOT, "passive", fitted, law="explicit")
     n = ROBOT.n_joints
@@ -62,8 +67,9 @@ def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
 
     from salamuscle.robot.drive import muscle_cycle
 
+    p = fitted
+
     def slopes(w):
-        p = fitted
         drive.activation = np.full((n, 2), 0.5)
         *_, damping, stiffness = muscle_cycle(
             drive.activation, np.zeros((n, 2)), np.full((n, 2), np.nan), np.zeros(n), False,
@@ -78,13 +84,25 @@ def test_the_damping_and_stiffness_are_the_torque_s_derivatives():
     still = np.zeros(n)
     damping, _ = slopes(rate)
     _, stiffness = slopes(still)
+    left, right = muscle_lengths(theta, ROBOT.segment_lengths, p.r[0])
+    arm_rate = length_rate(theta, p.r[0])
     for j in range(n):
         e = np.zeros(n)
         e[j] = h
-        c = -(torque(theta, rate + e)[j] - torque(theta, rate - e)[j]) / (2 * h)
         k = -(torque(theta + e, still)[j] - torque(theta - e, still)[j]) / (2 * h)
-        assert damping[j] == pytest.approx(c, rel=1e-5)
         assert stiffness[j] == pytest.approx(k, rel=1e-5, abs=1e-6)
+
+        def force(length, v, j=j):
+            return muscle_force(0.5, length, v, p.f_max[0, j], p.l_opt[0, j], drive.w)
+
+        total = 0.0
+        for length, v in ((left[j], arm_rate[j] * rate[j]), (right[j], -arm_rate[j] * rate[j])):
+            if v > 0.0:
+                total += (force(length, v + h) - force(length, v - h)) / (2 * h)
+            else:
+                total += (force(length, v) - force(length, 0.0)) / v
+        c = p.tissue_damping[0, j] - 0.5 * p.r[0, j] * arm_rate[j] * total
+        assert damping[j] == pytest.approx(c, rel=1e-5)
 
 
 def _emulated_error(law: str, period: float, torque_limit: float = 1.5) -> float:

@@ -6,6 +6,7 @@ import pytest
 
 from salamuscle import InputError
 from salamuscle.model import joint, morphology, muscle
+from salamuscle.model.cpg import CPG
 from salamuscle.model.emg import ReconstructedEMG, RecordedEMG
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.simulate import DEFAULT_DT, simulate
@@ -165,19 +166,27 @@ def test_a_sampled_stimulation_must_cover_the_run():
 
 
 @pytest.mark.parametrize(
-    ("integrator", "extra"),
+    ("integrator", "extra", "cpg"),
     [
-        ("bdf2", {}),
-        ("euler", {}),
-        ("bdf2", {"tendon_ratio": np.full((4, 8), 0.5), "fast_fraction": np.full((4, 8), 0.4)}),
+        ("bdf2", {}, False),
+        ("euler", {}, False),
+        (
+            "bdf2",
+            {"tendon_ratio": np.full((4, 8), 0.5), "fast_fraction": np.full((4, 8), 0.4)},
+            False,
+        ),
+        ("bdf2", {}, True),
     ],
 )
-def test_leaving_the_torques_unrecorded_changes_no_motion(integrator, extra):
+def test_leaving_the_torques_unrecorded_changes_no_motion(integrator, extra, cpg):
     # Recording reads the state and never writes it: the kinematics and the energy of a run
-    # whose records skip the force evaluation are those of the full record, bit for bit.
+    # whose records skip the force evaluations (BDF2's first step then has no stage at the
+    # initial state) are those of the full record, bit for bit.
     base = full_box(4, np.random.default_rng(7))
     params = MuscleParameters(base.f_max, base.l_opt, base.r, base.time_lag, **extra)
     kwargs = {"duration": 1.5, "record_muscles": False, "integrator": integrator}
+    if cpg:
+        kwargs["stimulation"] = CPG.for_robot(ROBOT, 1.0)
     full = simulate(ROBOT, params, **kwargs)
     bare = simulate(ROBOT, params, record_torques=False, **kwargs)
     assert bare.joint_torque.shape == (4, 0, full.joint_angles.shape[2])

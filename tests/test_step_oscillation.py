@@ -43,11 +43,32 @@ def test_steeper_slope_takes_the_lengthening_side_across_the_kink():
     assert _slopes(1e-9, 1e-9) == pytest.approx(shortening, rel=1e-6)
     assert _slopes(1e-9, -1e-9) == pytest.approx(lengthening, rel=1e-6)
     assert _slopes(-1e-9, 1e-9) == pytest.approx(lengthening, rel=1e-6)
-    # On one side the steeper is the one nearer v = 0, and with v_other = v nothing changes.
-    for v in (0.02, -0.02, 0.1):
+    # Shortening below v_max the steeper is the one nearer v = 0, and with v_other = v
+    # nothing changes.
+    for v in (0.02, 0.1):
         alone = muscle.muscle_state_kernel(1.0, 0.09, v, 1.0, 0.09, 0.6, 2.0)[3]
         assert _slopes(v, v) == alone
         assert _slopes(v, 0.5 * v) <= alone
+
+
+def test_lengthening_and_past_v_max_the_step_takes_the_chord_to_the_kink():
+    # The lengthening branch flattens within hundredths of v_max and the curve is flat past
+    # v_max: a tangent there would see no damping. The chord from v to v = 0, from the
+    # public force-velocity curve: (f_v(v) - f_v(0)) / v.
+    for v in (-0.001, -0.02, -0.1, -0.5, V_MAX, 2.0 * V_MAX):
+        chord = (muscle.force_velocity(v, V_MAX) - 1.0) / v
+        tangent = muscle.muscle_state_kernel(1.0, 0.09, v, 1.0, 0.09, 0.6, 2.0)[3]
+        assert _slopes(v, v) == pytest.approx(chord, rel=1e-12)
+        assert _slopes(v, v) <= tangent
+    assert (
+        _slopes(-0.1, -0.1)
+        < 20 * muscle.muscle_state_kernel(1.0, 0.09, -0.1, 1.0, 0.09, 0.6, 2.0)[3]
+    )
+    # Past v_max the muscle gives no force but the step still damps it.
+    assert _slopes(2.0 * V_MAX, 2.0 * V_MAX) == pytest.approx(-1.0 / (2.0 * V_MAX))
+    # The chord is no steeper than the kink itself: the step is not over-damped near it.
+    lengthening = -(1.5 - 1) * (1 + 7.56 * 5.0) / V_MAX
+    assert lengthening < _slopes(-1e-4, -1e-4) < 0.0
 
 
 def _start_on_target(robot):

@@ -138,12 +138,16 @@ def _shipped_with_ratios(ratios):
 
 def test_short_tendons_tend_to_the_rigid_muscle_and_zero_is_it():
     """In one batch: a set with ratio 0 among sets with tendons is the rigid muscle's run
-    (to round-off), and the shipped fit's joint angles approach it as the tendon shortens."""
+    (to round-off), and the shipped fit's joint angles approach it as the tendon shortens.
+    The approach is measured at 1 ms: at 2 ms the two formulations' own step errors differ
+    by 0.003 rad (ratio 0.001: 0.0039 rad from the rigid run at 2 ms, 0.0015 at 1 ms,
+    0.0010 at 0.5 ms), as large as the gaps themselves."""
     ratios = [0.0, 0.001, 0.01, 0.1]
     robot, params = _shipped_with_ratios(ratios)
     traj = simulate(robot, params, duration=4.0)
     rigid = simulate(robot, params.select(0), duration=4.0)
     assert traj.joint_angles[0] == pytest.approx(rigid.joint_angles[0], abs=1e-9)
+    traj = simulate(robot, params, duration=4.0, dt=1e-3, record_muscles=False)
     late = traj.time >= 2.0
     theta = traj.joint_angles[:, late, : robot.n_joints]
     gaps = [np.abs(theta[p] - theta[0]).max() for p in range(1, len(ratios))]

@@ -17,7 +17,6 @@ import salamuscle.envs  # noqa: F401  (registers the ids)
 
 STEPS = 150
 EVAL_SEED = 10_000
-DT = 0.001
 
 
 def figure(text: str, label: str) -> float:
@@ -35,7 +34,7 @@ def plain_returns(policy) -> np.ndarray:
     """Each evaluation start's return in `gym.make`'s env, one episode at a time."""
     returns = []
     for i in range(16):
-        env = gym.make("salamuscle/SwimCPG-v0", max_episode_steps=STEPS, dt=DT)
+        env = gym.make("salamuscle/SwimCPG-v0", max_episode_steps=STEPS)
         obs, _ = env.reset(seed=EVAL_SEED + i)
         total, done = 0.0, False
         while not done:

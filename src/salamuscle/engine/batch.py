@@ -905,17 +905,18 @@ def rollout(
         out_torque,
         out_energy_rate,
     )
+    prescribed_mode = mode == MODE_PRESCRIBED
+    prescribed = np.zeros(nj, dtype=np.bool_)
     if integrator == INTEGRATOR_EXTRAPOLATED:
         stages_first = STAGES_EXTRAPOLATED
         stages_next = STAGES_EXTRAPOLATED
     elif integrator == INTEGRATOR_BDF2:
-        stages_first = STAGES_BDF2_FIRST
+        # Without force records the first record needs no forces at the initial state.
+        stages_first = STAGES_BDF2_FIRST if forces_recorded or prescribed_mode else STAGES_BDF2
         stages_next = STAGES_BDF2
     else:
         stages_first = STAGES_EULER
         stages_next = STAGES_EULER
-    prescribed_mode = mode == MODE_PRESCRIBED
-    prescribed = np.zeros(nj, dtype=np.bool_)
     if prescribed_mode:
         prescribed[:na] = True
     n_blocks = (n_particles + BLOCK - 1) // BLOCK
@@ -954,9 +955,10 @@ def rollout(
         for k in range(n_steps + 1):
             stages = stages_first if k == 0 else stages_next
             recording = k % record_every == 0 or k == n_steps
-            if integrator == INTEGRATOR_BDF2 and k > 0:
+            if integrator == INTEGRATOR_BDF2 and (k > 0 or stages_first.shape[0] == 1):
                 # The step's forces were evaluated at a prediction of y_k: the recorded ones
                 # are those of y_k itself (the prescribed torque stays the predicted one's).
+                # The first record is made here when the first step has no stage of its own.
                 if recording:
                     _evaluated_state(arena, nj, na, START, False, two_pi_f, k * dt)
                     if forces_recorded:

@@ -2,8 +2,9 @@
 one batched engine call per step (`SwimVectorEnv`).
 
 Both step the same core (`SwimmerBatch`): the engine's muscle mode at BDF2 steps of
-``dt`` (default `ENV_DT`, 1 ms), ``control_period`` s per environment step (default 20 ms,
-20 engine steps), the muscles driven by the action held over the period:
+``dt`` (default the robot's, `salamuscle.simulate.default_step`: a swim's 2 ms on the
+salamander), ``control_period`` s per environment step (default 20 ms, 10 engine steps),
+the muscles driven by the action held over the period:
 
 - ``control="muscles"``: the stimulation of every muscle, (2 n_actuated,) in [0, 1],
   ordered joint by joint, left then right;
@@ -49,7 +50,7 @@ from salamuscle.model.joint import muscle_lengths
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import MuscleParameters
 from salamuscle.model.water import Water
-from salamuscle.simulate import simulate_inputs_for_muscles, still_start
+from salamuscle.simulate import default_step, simulate_inputs_for_muscles, still_start
 
 CONTROLS = ("muscles", "cpg")
 CONTROL_PERIOD = 0.02  # s: 50 Hz, a robot's control loop
@@ -57,13 +58,6 @@ ENERGY_WEIGHT = 0.01  # BL/s per W/kg
 STOP_HOLD = 0.5  # s
 START_SPREAD = 0.05  # rad: the initial joint angles are uniform in +- this
 TURNING_RANGE = 4.0
-# s: the engine's step in an env, half the swims' `DEFAULT_DT`. At 2 ms a start or a drive
-# that changes from step to step can set off a sawtooth at the step rate (joint rates of
-# 30-80 rad/s) that lasts about 1.5 s and triples the metabolic power (seed 4 at a held
-# drive of 4: 147-157 W over its first second against 35-36 W at 1 ms and at 0.5 ms, which
-# agree). A swim's step check refuses such a run; an env step of 10 engine steps cannot
-# see it, and its rewards would be the integrator's (docs/envs.md).
-ENV_DT = 1e-3
 
 
 class SwimmerBatch:
@@ -78,7 +72,7 @@ class SwimmerBatch:
         *,
         control: str = "muscles",
         control_period: float = CONTROL_PERIOD,
-        dt: float = ENV_DT,
+        dt: float | None = None,
         water: Water | None = None,
         energy_weight: float = ENERGY_WEIGHT,
         stop_hold: float = STOP_HOLD,
@@ -95,6 +89,7 @@ class SwimmerBatch:
         if params.n_sets != 1:
             raise InputError(f"the swimmer takes one parameter set, got {params.n_sets}.")
         self.control = control
+        dt = default_step(self.robot) if dt is None else dt
         self.dt = float(validation.positive("dt", dt, " s"))
         self.energy_weight = float(validation.at_least("energy weight", energy_weight, 0.0))
         period = float(validation.positive("control period", control_period, " s"))

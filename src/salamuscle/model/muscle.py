@@ -77,19 +77,19 @@ def _force_length_log_slope(l, l_opt, w):
 
 
 def _force_velocity_slope(v, v_max):
-    # df_v/dv (s/m), the branch of the side v is on (v = 0 belongs to lengthening).
-    if v >= v_max:
-        return 0.0
-    if v > 0.0:
-        denominator = v_max + K_CURVATURE * v
-        return -v_max * (1.0 + K_CURVATURE) / (denominator * denominator)
-    denominator = ECCENTRIC_SLOPE * K_CURVATURE * v - v_max
-    return (
-        -(N_ECCENTRIC - 1.0)
-        * v_max
-        * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE)
-        / (denominator * denominator)
+    # df_v/dv (s/m), the branch of the side v is on (v = 0 belongs to lengthening). Each
+    # branch's numerator and denominator are chosen first: one division, not one per
+    # branch (the engine's lanes compute every branch of a select).
+    shortening = v > 0.0
+    eccentric = ECCENTRIC_SLOPE * K_CURVATURE * v - v_max
+    root = v_max + K_CURVATURE * v if shortening else eccentric
+    numerator = (
+        -v_max * (1.0 + K_CURVATURE)
+        if shortening
+        else -(N_ECCENTRIC - 1.0) * v_max * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE)
     )
+    numerator = 0.0 if v >= v_max else numerator
+    return numerator / (root * root)
 
 
 passive_force_slope_kernel = njit(**_KERNEL)(_passive_force_slope)
@@ -97,8 +97,37 @@ force_length_log_slope_kernel = njit(**_KERNEL)(_force_length_log_slope)
 force_velocity_slope_kernel = njit(**_KERNEL)(_force_velocity_slope)
 
 
-def _muscle_state_steeper(a, l, v, v_other, f_max, l_opt, w, v_max_per_l_opt):
-    # A muscle whose geometric length is not positive (a joint bent so far that
+def _linearisation_slope(v, v_other, v_max):
+    # df_v/dv (s/m) for the engine's linearly implicit step: the steeper of the slope at
+    # v_other and, at v, the tangent where v shortens below v_max, else the chord from v
+    # to the kink at v = 0, (f_v(v) - 1) / v. The lengthening branch is flat a few
+    # hundredths of v_max from the kink (its slope falls 8-fold by 0.05 v_max) and the
+    # curve is flat past v_max, so a tangent there sees no damping and the step can jump
+    # over the kink (docs/engine.md, "The chord to the kink"). On the lengthening branch
+    # the chord is (N - 1)(1 + 7.56 K) / (7.56 K v - v_max), the tangent times
+    # 1 + 7.56 K |v| / v_max: always the steeper. Past v_max it is -1/v.
+    shortening = v > 0.0
+    fast = v >= v_max
+    root = v_max + K_CURVATURE * v
+    numerator = -v_max * (1.0 + K_CURVATURE)
+    denominator = root * root
+    eccentric = (N_ECCENTRIC - 1.0) * (1.0 + ECCENTRIC_SLOPE * K_CURVATURE)
+    numerator = numerator if shortening else eccentric
+    denominator = denominator if shortening else ECCENTRIC_SLOPE * K_CURVATURE * v - v_max
+    numerator = -1.0 if fast else numerator
+    denominator = v if fast else denominator
+    at_v = numerator / denominator
+    other = force_velocity_slope_kernel(v_other, v_max)
+    # Both are <= 0: the steeper is the smaller.
+    return at_v if at_v < other else other
+
+
+linearisation_slope_kernel = njit(**_KERNEL)(_linearisation_slope)
+
+
+def _muscle_forces(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
+    # (F_ce, F_pe in N, dF/dl in N/m, f_max a f_l in N, v_max in m/s) of one muscle. A
+    # muscle whose geometric length is not positive (a joint bent so far that
     # r tan(theta/2) >= d) has no fibres left to act: it is slack, with no force, stiffness
     # or damping. The formulas alone would go on with f_l of a negative length (3e-6 at
     # l = 0 for the robot's w).
@@ -112,19 +141,24 @@ def _muscle_state_steeper(a, l, v, v_other, f_max, l_opt, w, v_max_per_l_opt):
     dfdl = f_ce * force_length_log_slope_kernel(l, l_opt, w) + passive_force_slope_kernel(
         l, f_max, l_opt, w
     )
-    # Both slopes are <= 0: the steeper is the smaller.
-    slope = min(force_velocity_slope_kernel(v, v_max), force_velocity_slope_kernel(v_other, v_max))
-    dfdv = present * f_max * a * fl * slope
-    return f_ce, f_pe, dfdl, dfdv
+    return f_ce, f_pe, dfdl, present * f_max * a * fl, v_max
+
+
+muscle_forces_kernel = njit(**_KERNEL)(_muscle_forces)
+
+
+def _muscle_state_steeper(a, l, v, v_other, f_max, l_opt, w, v_max_per_l_opt):
+    f_ce, f_pe, dfdl, f_iso, v_max = muscle_forces_kernel(a, l, v, f_max, l_opt, w, v_max_per_l_opt)
+    return f_ce, f_pe, dfdl, f_iso * linearisation_slope_kernel(v, v_other, v_max)
 
 
 def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
-    return muscle_state_steeper_kernel(a, l, v, v, f_max, l_opt, w, v_max_per_l_opt)
+    f_ce, f_pe, dfdl, f_iso, v_max = muscle_forces_kernel(a, l, v, f_max, l_opt, w, v_max_per_l_opt)
+    return f_ce, f_pe, dfdl, f_iso * force_velocity_slope_kernel(v, v_max)
 
 
-# (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle at (a, l, v), with dF/dv the
-# steeper of the force-velocity slopes at v and at v_other: the engine's implicit step
-# linearises with it (docs/engine.md, "The force-velocity kink").
+# (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle at (a, l, v), with dF/dv
+# `_linearisation_slope`'s: the engine's implicit step linearises with it.
 muscle_state_steeper_kernel = njit(**_KERNEL)(_muscle_state_steeper)
 # The same at v alone, for the robot's controller and the tendon's balance.
 muscle_state_kernel = njit(**_KERNEL)(_muscle_state)
