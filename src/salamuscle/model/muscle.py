@@ -160,7 +160,8 @@ def _muscle_state(a, l, v, f_max, l_opt, w, v_max_per_l_opt):
 # (F_ce, F_pe in N, dF/dl in N/m, dF/dv in N*s/m) of one muscle at (a, l, v), with dF/dv
 # `_linearisation_slope`'s: the engine's implicit step linearises with it.
 muscle_state_steeper_kernel = njit(**_KERNEL)(_muscle_state_steeper)
-# The same at v alone, for the robot's controller and the tendon's balance.
+# The same with the curve's own tangent at v, for the public forces and the tendon's
+# Newton balance (the robot's implicit law linearises as the engine does).
 muscle_state_kernel = njit(**_KERNEL)(_muscle_state)
 
 
