@@ -75,3 +75,9 @@ def test_log_and_power_match_libm_over_the_unit_interval():
         assert np.all(got[~kept] < 2e-28)
     edge = _log_power(np.array([0.0, 1.0]), 0.6)[1]
     assert edge[0] == 0.0 and edge[1] == 1.0
+    # Read from the bits: the ends of the mantissa's range, the sqrt(2) split, NaN.
+    split = np.sqrt(0.5)
+    ends = np.array([1.0, 0.5, np.nextafter(1.0, 0.0), split, np.nextafter(split, 0.0),
+                     np.nextafter(split, 1.0), 2.2250738585072014e-308])  # fmt: skip
+    assert np.allclose(_log_power(ends, 0.6)[0], np.log(ends), rtol=5e-16, atol=0.0)
+    assert np.isnan(_log_power(np.array([np.nan]), 0.6)[0, 0])

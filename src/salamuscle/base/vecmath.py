@@ -4,13 +4,18 @@ numba compiles `math.exp` and `math.sin` into calls to libm, and a loop with a c
 stays scalar (the llvmlite wheels on PyPI carry no vector math library). The engine's hot
 loops run over lanes of particles, so they use these instead: short polynomials that LLVM
 turns into AVX instructions. Integer conversions use `math.trunc` (one instruction), not
-`int()` (a call), and squares are products (numba compiles ``x ** 2`` into a loop).
+`int()` (a call), and squares are products (numba compiles ``x ** 2`` into a loop). A
+double's exponent is read and written through its bits (`_bits_of_float`,
+`_float_from_bits`: LLVM bitcasts, which vectorise as they cost nothing), not by chains
+of compares and scalings.
 """
 
 import math
 
 import numpy as np
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
 
 # Of fast-math only what acts on the scalar code before it is vectorised: x / c becomes
 # x * (1/c), and the sign of zero may be ignored. Not fused multiply-adds or reassociation:
@@ -24,9 +29,33 @@ FASTMATH = {"arcp", "nsz"}
 ERROR_MODEL = "numpy"
 
 TWO_PI = 2.0 * math.pi
+EXPONENT_BIAS = 1023
+MANTISSA_BITS = 52
+MANTISSA_MASK = (1 << MANTISSA_BITS) - 1
+ONE_BITS = EXPONENT_BIAS << MANTISSA_BITS  # the bits of 1.0
 LOG2_E = 1.0 / math.log(2.0)
 LN_2 = math.log(2.0)
 SQRT_2 = math.sqrt(2.0)
+
+
+@intrinsic
+def _float_from_bits(typingctx, bits):
+    """The double whose IEEE 754 bits are the int64 ``bits``."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+@intrinsic
+def _bits_of_float(typingctx, x):
+    """The IEEE 754 bits of the double ``x``, as an int64."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(types.float64), codegen
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
@@ -34,7 +63,8 @@ def exp_nonpositive(x):
     """exp(x) for x <= 0, to (1 + |x|) 1e-16 relative; 0 below -64 (exp(x) < 2e-28 there).
 
     exp(x) = 2^t, t = x log2(e) = -m + f with m a whole number and f in [0, 1): 2^f is a
-    Taylor series about f = 1/2, 2^-m a product of squarings picked by the bits of m.
+    Taylor series about f = 1/2, 2^-m a double built from its exponent bits (normal for
+    m <= 93, so sqrt(2) 2^-m is exact).
     """
     if not x > -64.0:  # also NaN, which stays NaN
         return 0.0 if x <= -64.0 else x
@@ -87,13 +117,8 @@ def exp_nonpositive(x):
             )
         )
     )
-    m = math.trunc(-whole)  # 0 .. 93: seven bits
-    scale = SQRT_2
-    square = 0.5
-    for bit in range(7):
-        scale *= square if (m >> bit) & 1 else 1.0
-        square *= square
-    value = scale * p
+    m = np.int64(math.trunc(-whole))  # 0 .. 93
+    value = SQRT_2 * _float_from_bits((EXPONENT_BIAS - m) << MANTISSA_BITS) * p
     return value if value < 1.0 else 1.0  # rounding must not lift exp(-0) above 1
 
 
@@ -183,28 +208,22 @@ def sin_cos_any(x):
     return sin_cos(x - TWO_PI * np.floor(x / TWO_PI + 0.5))
 
 
-# Powers of two that bring any positive double into [1/2, 1] in ten halvings of the gap.
-_UNIT_SCALES = tuple(2.0**k for k in (512, 256, 128, 64, 32, 16, 8, 4, 2, 1))
-_UNIT_STEPS = (512, 256, 128, 64, 32, 16, 8, 4, 2, 1)
-
-
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def log_positive(x):
-    """ln x for normal 2.2e-308 <= x <= 1, to 5e-16 relative (9e-16 absolute above 1e-3).
+    """ln x for normal 2.2e-308 <= x <= 1, to 5e-16 relative (9e-16 absolute above 1e-3);
+    NaN stays NaN.
 
-    x = 2^-m z with z in [1/sqrt(2), sqrt(2)), m found by ten compare-and-scale steps (no
-    bit access, so that it vectorises); ln z = 2 atanh((z - 1)/(z + 1)), whose series in
-    s = (z - 1)/(z + 1), |s| <= 0.172, is cut after s^19.
+    x = 2^-m z with z in [1/sqrt(2), sqrt(2)), z's and m's bits read from x's mantissa and
+    exponent; ln z = 2 atanh((z - 1)/(z + 1)), whose series in s = (z - 1)/(z + 1),
+    |s| <= 0.172, is cut after s^19.
     """
-    m = 0.0
-    for k in range(10):
-        small = x < 1.0 / _UNIT_SCALES[k]
-        x = x * _UNIT_SCALES[k] if small else x
-        m = m + _UNIT_STEPS[k] if small else m
-    low = x < SQRT_2 / 2.0
-    x = 2.0 * x if low else x
-    m = m + 1.0 if low else m
-    s = (x - 1.0) / (x + 1.0)
+    bits = _bits_of_float(x)
+    exponent = (bits >> MANTISSA_BITS) - EXPONENT_BIAS
+    z = _float_from_bits((bits & MANTISSA_MASK) | ONE_BITS)  # in [1, 2)
+    high = z >= SQRT_2
+    z = 0.5 * z if high else z
+    m = -(np.float64(exponent) + (1.0 if high else 0.0))
+    s = (z - 1.0) / (z + 1.0)
     s2 = s * s
     series = 1.0 + s2 * (
         1.0 / 3.0
@@ -226,7 +245,8 @@ def log_positive(x):
             )
         )
     )
-    return 2.0 * s * series - m * LN_2
+    value = 2.0 * s * series - m * LN_2
+    return value if x == x else x
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
