@@ -2,8 +2,10 @@
 end to end on a tiny campaign, its refusals, and the EMG wave speed reaching fit and swim
 alike."""
 
+import itertools
 import json
 from dataclasses import replace
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -11,9 +13,10 @@ from clirun import cli as run
 
 from salamuscle.base.errors import InputError
 from salamuscle.fitting.run import FitConfig
+from salamuscle.fitting.store import RunStore
 from salamuscle.model import morphology
 from salamuscle.model.emg import ReconstructedEMG, check_emg_wave_speed
-from salamuscle.studies.timing import ModelTiming, check_pattern, verdict
+from salamuscle.studies.timing import ModelTiming, check_pattern, timing_cost, verdict
 from salamuscle.swim import simulate_swim
 
 ROBOT = morphology.preset("salamander")
@@ -91,6 +94,48 @@ def test_the_verdict_says_plainly_which_model_reproduces_the_pattern_and_at_what
     assert "the EMG wave is not faster than the bending wave in 1 of 2" in mixed
 
 
+def _record(name, front, **settings):
+    config = FitConfig(**{"timing_weight": 1.0, **settings}).to_dict()
+    points = [{"error": e, "timing_distance": d, "unit": []} for e, d in front]
+    return SimpleNamespace(name=name, config=config, best_evaluation={"front": points})
+
+
+def test_the_timing_cost_is_the_front_of_the_swum_sets_and_the_searches_at_the_swims_step():
+    swum = [
+        replace(_model("a", SHIPPED_ONSETS, 1.2, 0.12), timing_distance=0.30),
+        replace(_model("b", ANIMAL_ONSETS, 1.4, 0.40), timing_distance=0.02),
+        replace(_model("c", SHIPPED_ONSETS, 1.2, 0.50), timing_distance=0.25),  # beaten by b
+        replace(_model("d", SHIPPED_ONSETS, 1.2, 0.90), timing_distance=0.25),
+        replace(_model("e", SHIPPED_ONSETS, 1.2, 0.95), timing_distance=0.25),
+    ]
+    records = [
+        _record("a", [(0.13, 0.20), (0.2, 0.08), (0.3, 0.1)]),  # (0.3, 0.1) is beaten
+        _record("b", []),
+        # Searched at another step, and against another reference: their errors and
+        # distances are not the swim's, so only their swum sets join.
+        _record("c", [(0.01, 0.0)], dt=0.004, integrator="euler"),
+        _record("d", [(0.01, 0.0)], timing_reference="needed_timing.csv"),
+        _record("e", [(0.01, 0.0)], timing_weight=0.0, timing_reference=None),
+    ]
+    cost = timing_cost(swum, records)
+    assert [(p.run, p.error, p.timing_distance, p.source) for p in cost.points] == [
+        ("a", 0.12, 0.30, "swim"),
+        ("a", 0.13, 0.20, "search"),
+        ("a", 0.2, 0.08, "search"),
+        ("b", 0.40, 0.02, "swim"),
+    ]
+    assert cost.least_error_within(0.25).error == 0.13
+    assert cost.least_error_within(0.1).error == 0.2
+    assert cost.least_error_within(0.05).run == "b"
+    assert cost.least_error_within(0.01) is None
+    words = cost.sentence()
+    assert "within 0.05 cycle, error 0.4 (b)" in words
+    assert "within 0.1 cycle, error 0.2 (a)" in words
+    assert "closest set found lies 0.02 cycle from the published onsets, at error 0.4 (b)" in words
+    within = cost.metrics()["least_error_within_cycles"]
+    assert within["0.05"] == {"error": 0.4, "run": "b"} and within["0.2"]["error"] == 0.13
+
+
 def _campaign(path, runs):
     text = "[defaults]\n" + "".join(f"{k} = {v}\n" for k, v in TINY.items())
     for name, settings in runs:
@@ -104,7 +149,7 @@ def _campaign(path, runs):
 def test_study_timing_runs_the_campaign_and_writes_one_report(tmp_path):
     campaign = _campaign(
         tmp_path / "timing.toml",
-        [("plain", {"space": "full", "seed": 1}),
+        [("plain", {"space": "full", "seed": 1, "timing_weight": 1.0}),
          ("tissue", {"space": "full+tissue", "emg_wave_speed": 1.6, "seed": 2})],
     )  # fmt: skip
     store, out = tmp_path / "runs.sqlite", tmp_path / "study"
@@ -125,11 +170,25 @@ def test_study_timing_runs_the_campaign_and_writes_one_report(tmp_path):
     assert data["verdict"][:40] in done.stdout
     page = (out / "report.html").read_text()
     assert data["verdict"].replace("'", "&#x27;") in page
-    assert page.count("data:image/png;base64,") == 2
+    assert page.count("data:image/png;base64,") == 3
     assert {p.name for p in (out / "figures").iterdir()} == {
         "onset_along_body.png",
         "error_energy.png",
+        "timing_cost.png",
     }
+    # One distance: the study's, from the swim, is the one the fit's timing term stored for
+    # the same set.
+    with RunStore(store) as runs:
+        searched = runs.run("plain").best_evaluation
+    assert plain["timing_weight"] == 1.0 and tissue["timing_weight"] == 0.0
+    assert plain["timing_distance_cycles"] == pytest.approx(searched["timing_distance"], abs=1e-9)
+    assert plain["error"] == pytest.approx(searched["error"], abs=1e-9)
+    cost = data["timing_cost"]
+    assert cost["runs"] == ["plain", "tissue"]
+    assert {p["source"] for p in cost["front"]} <= {"search", "swim"}
+    front = [(p["error"], p["timing_distance_cycles"]) for p in cost["front"]]
+    assert front == sorted(front) and all(b[1] < a[1] for a, b in itertools.pairwise(front))
+    assert "What the published timing costs in kinematic error" in page
     again = run("study", "timing", campaign, "--store", store, "--out", out)
     assert again.returncode == 2 and "already holds a timing study" in again.stderr
     # The store alone, one run chosen: the fits are not repeated.

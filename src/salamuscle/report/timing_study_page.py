@@ -1,7 +1,8 @@
 """The timing study's page (docs/timing.md, "The timing study"): the verdict, a table of the
-models (kinematic error, energy, waves, the rule's four checks), the onsets per joint, and
-two figures: the onset phase along the body of every model beside the published fish and
-the salamander's qualitative pattern, and error, energy and waves against the EMG input."""
+models (kinematic error, energy, waves, the rule's four checks), the onsets per joint, what
+the published timing costs in kinematic error (the front), and three figures: the onset
+phase along the body of every model beside the published fish and the salamander's
+qualitative pattern, error, energy and waves against the EMG input, and the front."""
 
 from __future__ import annotations
 
@@ -150,6 +151,60 @@ def cost_figure(models, path: Path) -> Path:
     return save_figure(fig, path)
 
 
+def timing_cost_figure(study, path: Path) -> Path:
+    """The front of kinematic error against timing distance from the published onsets
+    (`salamuscle.studies.timing.TimingCost`): the front's sets, coloured by run, joined by
+    the step line no set of the study crosses; every model's best set swum (a larger
+    marker, filled where it reproduces the animal's pattern)."""
+    runs = list(dict.fromkeys(m.run for m in study.models))
+    colours = matplotlib.colormaps["tab10"]
+    fig, ax = subplots(figsize=(8.5, 5.8), layout="constrained")
+    points = study.cost.points
+    if points:
+        error = [p.error for p in points]
+        distance = [p.timing_distance for p in points]
+        ax.step(error, distance, where="post", color="black", lw=1.2, label="front")
+        ax.scatter(
+            error,
+            distance,
+            s=14,
+            color=[colours(runs.index(p.run) % 10) for p in points],
+            zorder=3,
+        )
+    for model in study.models:
+        colour = colours(runs.index(model.run) % 10)
+        ax.scatter(
+            model.error,
+            model.timing_distance,
+            s=70,
+            marker="D",
+            color=colour if model.check.reproduces else "white",
+            edgecolor=colour,
+            zorder=4,
+            label=f"{model.run} (weight {model.timing_weight:g})",
+        )
+    ax.set(
+        xlabel="kinematic error",
+        ylabel="timing distance from the published onsets (cycles, RMS)",
+        title="What the published timing costs in kinematic error",
+    )
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize="x-small")
+    return save_figure(fig, path)
+
+
+def timing_cost_table(cost) -> Table:
+    """The least error on the front within each of the study's timing distances."""
+    rows = []
+    for d, point in cost.least_errors():
+        rows.append([d, None if point is None else point.error, "" if point is None else point.run])
+    return Table(
+        "Least kinematic error on the front within a timing distance of the published onsets",
+        ["timing distance at most (cycles)", "least error", "run"],
+        rows,
+    )
+
+
 def _yes(flag: bool) -> str:
     return "yes" if flag else "no"
 
@@ -170,6 +225,8 @@ def model_table(models) -> Table:
             "EMG wave (BL/cycle)",
             "curvature wave (BL/cycle)",
             "EMG / curvature",
+            "timing weight",
+            "timing distance (cycles)",
             "front onset (cycles)",
             "rear onsets lengthening (share)",
             "onset slope (cycles/BL)",
@@ -192,6 +249,8 @@ def model_table(models) -> Table:
                 float(m.emg_wave_speed_measured),
                 float(m.curvature_wave_speed),
                 m.check.wave_speed_ratio,
+                m.timing_weight,
+                m.timing_distance,
                 m.check.front_onset_cycles,
                 m.check.rear_lengthening_share,
                 m.check.onset_slope_cycles_per_bl,
@@ -232,13 +291,14 @@ RULE = [
 
 
 def write_timing_study_page(study, folder: Path) -> list[Path]:
-    """Write ``folder/figures/onset_along_body.png``, ``folder/figures/error_energy.png``
-    and ``folder/report.html`` for the `salamuscle.studies.timing.TimingStudy` ``study``;
-    returns their paths."""
+    """Write ``folder/figures/onset_along_body.png``, ``folder/figures/error_energy.png``,
+    ``folder/figures/timing_cost.png`` and ``folder/report.html`` for the
+    `salamuscle.studies.timing.TimingStudy` ``study``; returns their paths."""
     models = list(study.models)
     published = published_emg_timing()
     onset_png = onset_figure(models, folder / "figures" / "onset_along_body.png", published)
     cost_png = cost_figure(models, folder / "figures" / "error_energy.png")
+    front_png = timing_cost_figure(study, folder / "figures" / "timing_cost.png")
     sections = [
         Section("Verdict", notes=[study.verdict, *RULE]),
         Section(
@@ -251,6 +311,20 @@ def write_timing_study_page(study, folder: Path) -> list[Path]:
             ],
             tables=[model_table(models)],
             figures=[Figure(cost_png, "Error, energy and waves against the EMG wave put in.")],
+        ),
+        Section(
+            "What the timing costs",
+            notes=[
+                study.cost.sentence(),
+                "Timing distance: the root mean square, over the published positions, of the "
+                "circular gap between the published onset after the longest length and the "
+                "set's (docs/fitting.md, 'Fitting the timing too'). The front holds the sets "
+                "no other set of the study beats in both error and distance: each run's best "
+                "set swum, and the sets the runs fitted with a timing term kept on their own "
+                "fronts.",
+            ],
+            tables=[timing_cost_table(study.cost)],
+            figures=[Figure(front_png, "Kinematic error against timing distance.")],
         ),
         Section(
             "Timing along the body",
@@ -284,4 +358,4 @@ def write_timing_study_page(study, folder: Path) -> list[Path]:
         sections,
         f"salamuscle {__version__}; {len(models)} models",
     )
-    return [onset_png, cost_png, page]
+    return [onset_png, cost_png, front_png, page]

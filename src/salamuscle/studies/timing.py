@@ -28,7 +28,10 @@ from salamuscle.base.version import __version__
 from salamuscle.fitting.campaign import Campaign, run_campaign
 from salamuscle.fitting.run import FitConfig
 from salamuscle.fitting.store import RunStore
+from salamuscle.fitting.timing_objective import pareto_front, published_reference, timing_distance
 from salamuscle.io.output_folder import check_replaceable, write_study
+from salamuscle.model import morphology
+from salamuscle.simulate import default_step
 from salamuscle.swim import simulate_swim
 
 MARKER = "study.json"
@@ -148,7 +151,10 @@ class ModelTiming:
     window divided by its cycles (J), ``mean_power_w`` that energy over the window's length
     (W). The wave speeds (BL per cycle) are the swim's; per joint (head to tail) at
     ``positions_bl``: onset and offset after the longest length (cycles) and the share of
-    cycles whose onset fell during lengthening. ``check`` is `check_pattern` of them."""
+    cycles whose onset fell during lengthening. ``check`` is `check_pattern` of them.
+    ``timing_weight`` is the weight of the fit's timing term (0: none); ``timing_distance``
+    the swim's onsets' distance (cycles) from the published onsets, as the fitness's timing
+    term measures it (`salamuscle.fitting.timing_objective`), whatever the fit's weight."""
 
     run: str
     robot: str
@@ -169,6 +175,8 @@ class ModelTiming:
     onset_after_longest: np.ndarray
     offset_after_longest: np.ndarray
     onset_lengthening_fraction: np.ndarray
+    timing_weight: float = 0.0
+    timing_distance: float = math.nan
 
     @property
     def check(self) -> PatternCheck:
@@ -212,6 +220,10 @@ class ModelTiming:
             onset_after_longest=timing.onset_phase,
             offset_after_longest=timing.offset_phase,
             onset_lengthening_fraction=timing.onset_lengthening_fraction,
+            timing_weight=float(config.timing_weight),
+            timing_distance=float(
+                timing_distance(timing.onset_phase, timing.positions_bl, published_reference())[0]
+            ),
         )
 
     def metrics(self) -> dict:
@@ -243,6 +255,8 @@ class ModelTiming:
                 self.onset_lengthening_fraction
             ),
             "pattern": self.check.as_dict(),
+            "timing_weight": self.timing_weight,
+            "timing_distance_cycles": analysis.json_ready(self.timing_distance),
         }
 
 
@@ -313,12 +327,123 @@ def _every(n: int) -> str:
     return "the one model" if n == 1 else f"every one of the {n} models"
 
 
+# Timing distances (cycles from the published onsets, RMS along the body) at which the
+# study states the least kinematic error found: the fish's onsets themselves scatter by
+# about 0.05 cycle between species and studies (docs/timing.md, "Published onset and offset
+# phases"), and 0.25 is the distance of a pattern a quarter cycle off everywhere.
+COST_DISTANCES = (0.05, 0.1, 0.15, 0.2, 0.25)
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One set on the front of kinematic error against timing distance (cycles), from run
+    ``run``: ``source`` "search" (a set the fit evaluated and kept on its front) or "swim"
+    (the run's best set swum by the study)."""
+
+    run: str
+    error: float
+    timing_distance: float
+    source: str
+
+
+@dataclass(frozen=True)
+class TimingCost:
+    """What the published timing costs in kinematic error (docs/timing.md, "What the
+    timing costs"): the front, over every set the study's runs kept, of the kinematic error
+    against the timing distance from the published onsets, by error. ``runs`` are the runs
+    whose points joined: each best set swum, and the search fronts of the runs fitted with
+    a timing term against the published onsets at the swim's own step (a run pulled
+    towards another reference keeps a front of distances from that one, and one searched at
+    another step a front of other errors: of those only the swum set joins)."""
+
+    points: tuple[FrontPoint, ...]
+    runs: tuple[str, ...]
+
+    def least_error_within(self, distance: float) -> FrontPoint | None:
+        """The front's set of least error whose timing distance is at most ``distance``
+        (cycles); None where no set comes that close."""
+        for point in self.points:  # by error, so the first within reach is the least
+            if point.timing_distance <= distance:
+                return point
+        return None
+
+    def least_errors(self) -> list[tuple[float, FrontPoint | None]]:
+        """(distance, `least_error_within` it) for each of `COST_DISTANCES`."""
+        return [(d, self.least_error_within(d)) for d in COST_DISTANCES]
+
+    def sentence(self) -> str:
+        """The front in words: the least error found at each of `COST_DISTANCES`."""
+        if not self.points:
+            return "No set of the study has a finite error and timing distance."
+        parts = []
+        for d, point in self.least_errors():
+            if point is None:
+                parts.append(f"no set within {d:g} cycle")
+                break
+            parts.append(f"within {d:g} cycle, error {point.error:.3g} ({point.run})")
+        closest = self.points[-1]
+        return (
+            f"What the published timing costs in kinematic error, over the {len(self.runs)} "
+            f"runs' fronts: {'; '.join(parts)}. The closest set found lies "
+            f"{closest.timing_distance:.3g} cycle from the published onsets, at error "
+            f"{closest.error:.3g} ({closest.run})."
+        )
+
+    def metrics(self) -> dict:
+        """The ``timing_cost`` entry of ``study.json`` (docs/formats.md)."""
+        within = {}
+        for d, point in self.least_errors():
+            within[f"{d:g}"] = None if point is None else {"error": point.error, "run": point.run}
+        return {
+            "reference": "published_emg_timing.csv",
+            "runs": list(self.runs),
+            "least_error_within_cycles": within,
+            "front": [
+                {
+                    "run": p.run,
+                    "error": p.error,
+                    "timing_distance_cycles": p.timing_distance,
+                    "source": p.source,
+                }
+                for p in self.points
+            ],
+        }
+
+
+def timing_cost(models: list[ModelTiming], records) -> TimingCost:
+    """The `TimingCost` of ``models`` and their runs' stored ``records`` (`RunRecord`, one
+    per model, in the same order)."""
+    points = [FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim") for m in models]
+    for record in records:
+        config = FitConfig.from_dict(record.config)
+        if (
+            config.timing_weight > 0
+            and config.timing_reference in (None, "published")
+            and _searched_as_swum(config)
+        ):
+            for p in (record.best_evaluation or {}).get("front", []):
+                points.append(FrontPoint(record.name, p["error"], p["timing_distance"], "search"))
+    error = np.array([p.error for p in points], dtype=float)
+    distance = np.array([p.timing_distance for p in points], dtype=float)
+    front = tuple(points[i] for i in pareto_front(error, distance))
+    return TimingCost(front, tuple(m.run for m in models))
+
+
+def _searched_as_swum(config: FitConfig) -> bool:
+    """The run searched at the step and with the integrator its best set is swum at, so
+    that its front's errors are the swim's."""
+    robot = morphology.load_robot(config.robot, config.tail)
+    return config.integrator == "bdf2" and config.dt == default_step(robot)
+
+
 @dataclass(frozen=True)
 class TimingStudy:
-    """The study's models (in the order of the campaign or the store) and its verdict."""
+    """The study's models (in the order of the campaign or the store), its verdict and
+    what the published timing costs in kinematic error."""
 
     models: tuple[ModelTiming, ...]
     verdict: str
+    cost: TimingCost
 
     def metrics(self) -> dict:
         """``study.json`` (docs/formats.md)."""
@@ -335,6 +460,7 @@ class TimingStudy:
                 f"{NEAR_LONGEST_CYCLES:g} cycle",
             },
             "models": [m.metrics() for m in self.models],
+            "timing_cost": self.cost.metrics(),
         }
 
 
@@ -357,7 +483,7 @@ def study_runs(
         except InputError as exc:
             raise InputError(f"run {record.name!r}: {exc}") from None
         models.append(ModelTiming.from_swim(record, config, swum))
-    return TimingStudy(tuple(models), verdict(models))
+    return TimingStudy(tuple(models), verdict(models), timing_cost(models, records))
 
 
 def write_timing_study(study: TimingStudy, out: Path, overwrite: bool = False) -> list[Path]:
