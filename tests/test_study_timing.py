@@ -273,6 +273,21 @@ def test_the_timing_campaign_example_sweeps_spaces_and_emg_wave_speeds():
     assert all(c.tail and c.frequency == 1.0 and c.dt == 2e-3 for c in runs)
 
 
+def test_the_pareto_campaign_fits_the_full_budgets_models_at_three_timing_weights():
+    from salamuscle.fitting.campaign import load_campaign
+
+    full = [c for _, c in load_campaign("examples/timing_campaign_full.toml").runs]
+    pareto = [c for _, c in load_campaign("examples/timing_campaign_pareto.toml").runs]
+    models = {(c.space, c.emg_wave_speed) for c in full}
+    assert {(c.space, c.emg_wave_speed) for c in pareto} == models
+    for space, speed in models:
+        weights = {c.timing_weight for c in pareto if (c.space, c.emg_wave_speed) == (space, speed)}
+        assert weights == {0.3, 1.0, 3.0}
+    # At the swim's step and the thesis' budget, so that the study's front joins their sets.
+    assert all(c.timing_reference is None and c.integrator == "bdf2" for c in pareto)
+    assert all(c.dt == 2e-3 and c.population == c.iterations == 200 for c in pareto)
+
+
 def test_the_small_timing_campaign_has_the_same_models_at_a_smaller_budget():
     from salamuscle.fitting.campaign import load_campaign
 
