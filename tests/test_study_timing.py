@@ -136,6 +136,26 @@ def test_the_timing_cost_is_the_front_of_the_swum_sets_and_the_searches_at_the_s
     assert within["0.05"] == {"error": 0.4, "run": "b"} and within["0.2"]["error"] == 0.13
 
 
+def test_the_front_holds_only_swum_sets_and_takes_the_next_where_a_swim_is_refused():
+    swum = [replace(_model("a", SHIPPED_ONSETS, 1.2, 0.12), timing_distance=0.30)]
+    front = [(0.13, 0.20), (0.2, 0.08), (0.3, 0.07), (0.5, 0.01)]
+    record = _record("a", front)
+    for k, p in enumerate(record.best_evaluation["front"]):
+        p["unit"] = [float(k)]
+    asked = []
+
+    def swim_set(record, unit):  # set 1 depends on its step; the others swim 0.01 worse
+        asked.append(unit[0])
+        return None if unit[0] == 1.0 else (front[int(unit[0])][0] + 0.01, front[int(unit[0])][1])
+
+    cost = timing_cost(swum, [record], swim_set)
+    assert [(p.error, p.timing_distance) for p in cost.points] == [
+        (0.12, 0.30), (0.14, 0.20), (0.31, 0.07), (0.51, 0.01)
+    ]  # fmt: skip
+    assert sorted(asked) == [0.0, 1.0, 2.0, 3.0] and cost.refused == 1
+    assert "1 of the searches' sets were left off the front" in cost.sentence()
+
+
 def _campaign(path, runs):
     text = "[defaults]\n" + "".join(f"{k} = {v}\n" for k, v in TINY.items())
     for name, settings in runs:
@@ -198,6 +218,41 @@ def test_study_timing_runs_the_campaign_and_writes_one_report(tmp_path):
     one = json.loads((tmp_path / "one" / "study.json").read_text())
     assert [m["run"] for m in one["models"]] == ["tissue"]
     assert one["models"][0]["error"] == pytest.approx(tissue["error"], rel=1e-12)
+
+
+def test_a_run_whose_best_set_the_swim_refuses_is_left_out_of_the_verdict(tmp_path, monkeypatch):
+    from salamuscle.fitting.campaign import load_campaign, run_campaign
+    from salamuscle.studies import timing
+
+    campaign = _campaign(
+        tmp_path / "timing.toml",
+        [("kept", {"space": "full", "seed": 1}),
+         ("refused", {"space": "full", "seed": 2, "timing_weight": 1.0})],
+    )  # fmt: skip
+    swim = timing.simulate_swim
+
+    def refusing(setup):  # the swim's step check, as it refuses a set depending on its step
+        if setup.params_source.endswith("refused"):
+            raise InputError("the swim depends on its step")
+        return swim(setup)
+
+    monkeypatch.setattr(timing, "simulate_swim", refusing)
+    with RunStore(tmp_path / "runs.sqlite") as runs:
+        run_campaign(load_campaign(campaign), runs)
+        study = timing.study_runs(runs, ["kept", "refused"])
+        assert [m.run for m in study.models] == ["kept"]
+        assert study.refused == (("refused", "the swim depends on its step"),)
+        assert study.metrics()["refused_runs"] == [
+            {"run": "refused", "reason": "the swim depends on its step"}
+        ]
+        # The refused run's search front is swum set by set: the same refusal keeps its
+        # best set off, its other sets join where they swim.
+        assert all(p.run == "kept" or p.source == "search" for p in study.cost.points)
+        with pytest.raises(InputError, match="no run's best set swims: run 'refused': the swim"):
+            timing.study_runs(runs, ["refused"])
+    timing.write_timing_study(study, tmp_path / "study")
+    page = (tmp_path / "study" / "report.html").read_text()
+    assert "Left out: run refused, whose best set the swim refused: the swim depends" in page
 
 
 @pytest.mark.parametrize(

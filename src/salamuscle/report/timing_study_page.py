@@ -156,7 +156,7 @@ def timing_cost_figure(study, path: Path) -> Path:
     (`salamuscle.studies.timing.TimingCost`): the front's sets, coloured by run, joined by
     the step line no set of the study crosses; every model's best set swum (a larger
     marker, filled where it reproduces the animal's pattern)."""
-    runs = list(dict.fromkeys(m.run for m in study.models))
+    runs = list(study.cost.runs)  # a refused run's best set is no model, its front may be
     colours = matplotlib.colormaps["tab10"]
     fig, ax = subplots(figsize=(8.5, 5.8), layout="constrained")
     points = study.cost.points
@@ -299,8 +299,12 @@ def write_timing_study_page(study, folder: Path) -> list[Path]:
     onset_png = onset_figure(models, folder / "figures" / "onset_along_body.png", published)
     cost_png = cost_figure(models, folder / "figures" / "error_energy.png")
     front_png = timing_cost_figure(study, folder / "figures" / "timing_cost.png")
+    refused = [
+        f"Left out: run {run}, whose best set the swim refused: {reason}"
+        for run, reason in study.refused
+    ]
     sections = [
-        Section("Verdict", notes=[study.verdict, *RULE]),
+        Section("Verdict", notes=[study.verdict, *refused, *RULE]),
         Section(
             "Models",
             notes=[
@@ -320,8 +324,8 @@ def write_timing_study_page(study, folder: Path) -> list[Path]:
                 "circular gap between the published onset after the longest length and the "
                 "set's (docs/fitting.md, 'Fitting the timing too'). The front holds the sets "
                 "no other set of the study beats in both error and distance: each run's best "
-                "set swum, and the sets the runs fitted with a timing term kept on their own "
-                "fronts.",
+                "set, and the sets the runs fitted with a timing term kept on their own "
+                "fronts, each swum at the default step with the swim's step check.",
             ],
             tables=[timing_cost_table(study.cost)],
             figures=[Figure(front_png, "Kinematic error against timing distance.")],

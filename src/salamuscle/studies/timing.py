@@ -338,7 +338,8 @@ COST_DISTANCES = (0.05, 0.1, 0.15, 0.2, 0.25)
 class FrontPoint:
     """One set on the front of kinematic error against timing distance (cycles), from run
     ``run``: ``source`` "search" (a set the fit evaluated and kept on its front) or "swim"
-    (the run's best set swum by the study)."""
+    (the run's best set). A study swims every set it puts on its front, step check
+    included, and gives the swim's numbers."""
 
     run: str
     error: float
@@ -350,14 +351,17 @@ class FrontPoint:
 class TimingCost:
     """What the published timing costs in kinematic error (docs/timing.md, "What the
     timing costs"): the front, over every set the study's runs kept, of the kinematic error
-    against the timing distance from the published onsets, by error. ``runs`` are the runs
-    whose points joined: each best set swum, and the search fronts of the runs fitted with
-    a timing term against the published onsets at the swim's own step (a run pulled
+    against the timing distance from the published onsets, by error. ``runs`` are the
+    study's runs. Their points: each best set, and the search fronts of the runs fitted
+    with a timing term against the published onsets at the swim's own step (a run pulled
     towards another reference keeps a front of distances from that one, and one searched at
-    another step a front of other errors: of those only the swum set joins)."""
+    another step a front of other errors: of those only the best set joins). ``refused``
+    counts the search's sets the study's swim refused (they depend on the step, or did not
+    stay finite) and left off."""
 
     points: tuple[FrontPoint, ...]
     runs: tuple[str, ...]
+    refused: int = 0
 
     def least_error_within(self, distance: float) -> FrontPoint | None:
         """The front's set of least error whose timing distance is at most ``distance``
@@ -382,12 +386,18 @@ class TimingCost:
                 break
             parts.append(f"within {d:g} cycle, error {point.error:.3g} ({point.run})")
         closest = self.points[-1]
-        return (
+        text = (
             f"What the published timing costs in kinematic error, over the {len(self.runs)} "
             f"runs' fronts: {'; '.join(parts)}. The closest set found lies "
             f"{closest.timing_distance:.3g} cycle from the published onsets, at error "
             f"{closest.error:.3g} ({closest.run})."
         )
+        if self.refused:
+            text += (
+                f" {self.refused} of the searches' sets were left off the front: their "
+                "swims depend on the step or did not stay finite."
+            )
+        return text
 
     def metrics(self) -> dict:
         """The ``timing_cost`` entry of ``study.json`` (docs/formats.md)."""
@@ -397,6 +407,7 @@ class TimingCost:
         return {
             "reference": "published_emg_timing.csv",
             "runs": list(self.runs),
+            "refused_search_sets": self.refused,
             "least_error_within_cycles": within,
             "front": [
                 {
@@ -410,10 +421,18 @@ class TimingCost:
         }
 
 
-def timing_cost(models: list[ModelTiming], records) -> TimingCost:
-    """The `TimingCost` of ``models`` and their runs' stored ``records`` (`RunRecord`, one
-    per model, in the same order)."""
-    points = [FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim") for m in models]
+def timing_cost(
+    models: list[ModelTiming],
+    records,
+    swim_set: Callable[[object, list[float]], tuple[float, float] | None] | None = None,
+) -> TimingCost:
+    """The `TimingCost` of ``models`` and the stored ``records`` (`RunRecord`) of the
+    study's runs. ``swim_set(record, unit)`` swims a set of a run's search front, giving
+    (error, timing distance) or None where the swim refuses it; the front is then built
+    from swims only: its search sets are swum, the refused ones left off, until every set
+    on it is swum. Without ``swim_set`` the searches' own numbers are taken."""
+    swum = [FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim") for m in models]
+    searched = []  # (point, record, unit)
     for record in records:
         config = FitConfig.from_dict(record.config)
         if (
@@ -422,11 +441,28 @@ def timing_cost(models: list[ModelTiming], records) -> TimingCost:
             and _searched_as_swum(config)
         ):
             for p in (record.best_evaluation or {}).get("front", []):
-                points.append(FrontPoint(record.name, p["error"], p["timing_distance"], "search"))
-    error = np.array([p.error for p in points], dtype=float)
-    distance = np.array([p.timing_distance for p in points], dtype=float)
-    front = tuple(points[i] for i in pareto_front(error, distance))
-    return TimingCost(front, tuple(m.run for m in models))
+                point = FrontPoint(record.name, p["error"], p["timing_distance"], "search")
+                searched.append((point, record, p["unit"]))
+    checked = [swim_set is None] * len(searched)
+    refused = 0
+    while True:
+        points = swum + [point for point, _, _ in searched]
+        error = np.array([p.error for p in points], dtype=float)
+        distance = np.array([p.timing_distance for p in points], dtype=float)
+        front = pareto_front(error, distance)
+        unchecked = [i - len(swum) for i in front if i >= len(swum) and not checked[i - len(swum)]]
+        if not unchecked:
+            runs = tuple(dict.fromkeys([m.run for m in models] + [r.name for r in records]))
+            return TimingCost(tuple(points[i] for i in front), runs, refused)
+        for k in sorted(unchecked, reverse=True):
+            point, record, unit = searched[k]
+            result = swim_set(record, unit)
+            if result is None:
+                del searched[k], checked[k]
+                refused += 1
+            else:
+                searched[k] = (FrontPoint(point.run, *result, "search"), record, unit)
+                checked[k] = True
 
 
 def _searched_as_swum(config: FitConfig) -> bool:
@@ -438,12 +474,14 @@ def _searched_as_swum(config: FitConfig) -> bool:
 
 @dataclass(frozen=True)
 class TimingStudy:
-    """The study's models (in the order of the campaign or the store), its verdict and
-    what the published timing costs in kinematic error."""
+    """The study's models (in the order of the campaign or the store), its verdict, what
+    the published timing costs in kinematic error, and the runs whose best set the swim
+    refused, each (run, the swim's reason): they are left out of the verdict."""
 
     models: tuple[ModelTiming, ...]
     verdict: str
     cost: TimingCost
+    refused: tuple[tuple[str, str], ...] = ()
 
     def metrics(self) -> dict:
         """``study.json`` (docs/formats.md)."""
@@ -461,6 +499,7 @@ class TimingStudy:
             },
             "models": [m.metrics() for m in self.models],
             "timing_cost": self.cost.metrics(),
+            "refused_runs": [{"run": run, "reason": reason} for run, reason in self.refused],
         }
 
 
@@ -468,22 +507,54 @@ def study_runs(
     store: RunStore, names: list[str], progress: Callable[[str], None] = lambda text: None
 ) -> TimingStudy:
     """Swim the best set of each run ``names`` of ``store`` at the default step and judge
-    the models. A run without a finished iteration is refused, naming it."""
+    the models. A run without a finished iteration is refused, naming it; a run whose best
+    set the swim refuses (it depends on the step, or does not stay finite) is left out of
+    the verdict, with the reason, unless every run's is."""
     records = [store.run(name) for name in names]  # unknown names fail before any swim
     for record in records:
         if record.best_unit is None:
             raise InputError(f"run {record.name!r} has no finished iteration to study.")
-    models = []
+    models, refusals = [], []
     for record in records:
         progress(f"{record.name}: swimming the best set at the default step")
         config = FitConfig.from_dict(record.config)
-        setup = config.swim_setup(record.best_unit, params_source=f"the best of {record.name}")
-        try:
-            _, swum, _ = simulate_swim(setup)
-        except InputError as exc:
-            raise InputError(f"run {record.name!r}: {exc}") from None
-        models.append(ModelTiming.from_swim(record, config, swum))
-    return TimingStudy(tuple(models), verdict(models), timing_cost(models, records))
+        swum = _swim(config, record.best_unit, f"the best of {record.name}")
+        if isinstance(swum, str):
+            refusals.append((record.name, swum))
+        else:
+            models.append(ModelTiming.from_swim(record, config, swum))
+    if not models:
+        run, reason = refusals[0]
+        raise InputError(f"no run's best set swims: run {run!r}: {reason}")
+    progress("swimming the sets on the searches' fronts")
+    cost = timing_cost(models, records, _front_swimmer())
+    return TimingStudy(tuple(models), verdict(models), cost, tuple(refusals))
+
+
+def _swim(config: FitConfig, unit, source: str) -> analysis.SwimAnalysis | str:
+    """The analysis of the swim of ``unit`` under ``config`` at the default step (with the
+    swim's step check), or why the swim refused it."""
+    try:
+        _, swum, _ = simulate_swim(config.swim_setup(unit, params_source=source))
+    except InputError as exc:
+        return str(exc)
+    return swum
+
+
+def _front_swimmer():
+    """`timing_cost`'s ``swim_set``: the swum error and distance of a front's set."""
+    reference = published_reference()
+
+    def swim_set(record, unit):
+        config = FitConfig.from_dict(record.config)
+        swum = _swim(config, unit, f"a set of {record.name}'s front")
+        if isinstance(swum, str):
+            return None
+        timing = swum.timing
+        distance = timing_distance(timing.onset_phase, timing.positions_bl, reference)[0]
+        return float(swum.error), float(distance)
+
+    return swim_set
 
 
 def write_timing_study(study: TimingStudy, out: Path, overwrite: bool = False) -> list[Path]:
