@@ -250,6 +250,12 @@ def test_a_run_whose_best_set_the_swim_refuses_is_left_out_of_the_verdict(tmp_pa
         assert all(p.run == "kept" or p.source == "search" for p in study.cost.points)
         with pytest.raises(InputError, match="no run's best set swims: run 'refused': the swim"):
             timing.study_runs(runs, ["refused"])
+        # A configuration that cannot be set up is an error, not a refusal.
+        monkeypatch.setattr(
+            FitConfig, "swim_setup", lambda *a, **k: (_ for _ in ()).throw(InputError("no file"))
+        )
+        with pytest.raises(InputError, match="the best of kept: no file"):
+            timing.study_runs(runs, ["kept"])
     timing.write_timing_study(study, tmp_path / "study")
     page = (tmp_path / "study" / "report.html").read_text()
     assert "Left out: run refused, whose best set the swim refused: the swim depends" in page

@@ -533,9 +533,14 @@ def study_runs(
 
 def _swim(config: FitConfig, unit, source: str) -> analysis.SwimAnalysis | str:
     """The analysis of the swim of ``unit`` under ``config`` at the default step (with the
-    swim's step check), or why the swim refused it."""
+    swim's step check), or why the swim refused it. A configuration that cannot be set up
+    (a space file gone) is an error, not a refusal."""
     try:
-        _, swum, _ = simulate_swim(config.swim_setup(unit, params_source=source))
+        setup = config.swim_setup(unit, params_source=source)
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    try:
+        _, swum, _ = simulate_swim(setup)
     except InputError as exc:
         return str(exc)
     return swum
