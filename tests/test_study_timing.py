@@ -134,6 +134,8 @@ def test_the_timing_cost_is_the_front_of_the_swum_sets_and_the_searches_at_the_s
     assert "closest set found lies 0.02 cycle from the published onsets, at error 0.4 (b)" in words
     within = cost.metrics()["least_error_within_cycles"]
     assert within["0.05"] == {"error": 0.4, "run": "b"} and within["0.2"]["error"] == 0.13
+    # b's onsets are the animal's pattern: the least error that reproduces it.
+    assert cost.least_error_reproducing().run == "b" and cost.points[-1].reproduces
 
 
 def test_the_front_holds_only_swum_sets_and_takes_the_next_where_a_swim_is_refused():
@@ -146,7 +148,8 @@ def test_the_front_holds_only_swum_sets_and_takes_the_next_where_a_swim_is_refus
 
     def swim_set(record, unit):  # set 1 depends on its step; the others swim 0.01 worse
         asked.append(unit[0])
-        return None if unit[0] == 1.0 else (front[int(unit[0])][0] + 0.01, front[int(unit[0])][1])
+        error, distance = front[int(unit[0])]
+        return None if unit[0] == 1.0 else (error + 0.01, distance, unit[0] == 2.0)
 
     cost = timing_cost(swum, [record], swim_set)
     assert [(p.error, p.timing_distance) for p in cost.points] == [
@@ -154,6 +157,9 @@ def test_the_front_holds_only_swum_sets_and_takes_the_next_where_a_swim_is_refus
     ]  # fmt: skip
     assert sorted(asked) == [0.0, 1.0, 2.0, 3.0] and cost.refused == 1
     assert "1 of the searches' sets were left off the front" in cost.sentence()
+    assert cost.least_error_reproducing().error == 0.31
+    assert "reproduces the animal's pattern swims at error 0.31, 0.07 cycle" in cost.sentence()
+    assert cost.metrics()["least_error_reproducing_pattern"]["timing_distance_cycles"] == 0.07
 
 
 def _campaign(path, runs):

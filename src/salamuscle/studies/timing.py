@@ -339,12 +339,14 @@ class FrontPoint:
     """One set on the front of kinematic error against timing distance (cycles), from run
     ``run``: ``source`` "search" (a set the fit evaluated and kept on its front) or "swim"
     (the run's best set). A study swims every set it puts on its front, step check
-    included, and gives the swim's numbers."""
+    included, and gives the swim's numbers; ``reproduces`` says whether the swim passes
+    the verdict rule."""
 
     run: str
     error: float
     timing_distance: float
     source: str
+    reproduces: bool = False  # the swim passes the verdict rule (`check_pattern`)
 
 
 @dataclass(frozen=True)
@@ -371,6 +373,11 @@ class TimingCost:
                 return point
         return None
 
+    def least_error_reproducing(self) -> FrontPoint | None:
+        """The front's set of least error whose swim reproduces the animal's pattern (the
+        verdict rule); None where none does."""
+        return next((p for p in self.points if p.reproduces), None)
+
     def least_errors(self) -> list[tuple[float, FrontPoint | None]]:
         """(distance, `least_error_within` it) for each of `COST_DISTANCES`."""
         return [(d, self.least_error_within(d)) for d in COST_DISTANCES]
@@ -392,6 +399,14 @@ class TimingCost:
             f"{closest.timing_distance:.3g} cycle from the published onsets, at error "
             f"{closest.error:.3g} ({closest.run})."
         )
+        passing = self.least_error_reproducing()
+        text += (
+            " No set on the front reproduces the animal's pattern (the verdict rule)."
+            if passing is None
+            else f" The front's set of least error that reproduces the animal's pattern "
+            f"swims at error {passing.error:.3g}, {passing.timing_distance:.3g} cycle from "
+            f"the published onsets ({passing.run})."
+        )
         if self.refused:
             text += (
                 f" {self.refused} of the searches' sets were left off the front: their "
@@ -409,29 +424,41 @@ class TimingCost:
             "runs": list(self.runs),
             "refused_search_sets": self.refused,
             "least_error_within_cycles": within,
+            "least_error_reproducing_pattern": _point_summary(self.least_error_reproducing()),
             "front": [
                 {
                     "run": p.run,
                     "error": p.error,
                     "timing_distance_cycles": p.timing_distance,
                     "source": p.source,
+                    "reproduces": p.reproduces,
                 }
                 for p in self.points
             ],
         }
 
 
+def _point_summary(point: FrontPoint | None) -> dict | None:
+    if point is None:
+        return None
+    return {"error": point.error, "timing_distance_cycles": point.timing_distance, "run": point.run}
+
+
 def timing_cost(
     models: list[ModelTiming],
     records,
-    swim_set: Callable[[object, list[float]], tuple[float, float] | None] | None = None,
+    swim_set: Callable[[object, list[float]], tuple[float, float, bool] | None] | None = None,
 ) -> TimingCost:
     """The `TimingCost` of ``models`` and the stored ``records`` (`RunRecord`) of the
     study's runs. ``swim_set(record, unit)`` swims a set of a run's search front, giving
-    (error, timing distance) or None where the swim refuses it; the front is then built
+    (error, timing distance, whether it reproduces the pattern) or None where the swim
+    refuses it; the front is then built
     from swims only: its search sets are swum, the refused ones left off, until every set
     on it is swum. Without ``swim_set`` the searches' own numbers are taken."""
-    swum = [FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim") for m in models]
+    swum = [
+        FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim", m.check.reproduces)
+        for m in models
+    ]
     searched = []  # (point, record, unit)
     for record in records:
         config = FitConfig.from_dict(record.config)
@@ -461,7 +488,12 @@ def timing_cost(
                 del searched[k], checked[k]
                 refused += 1
             else:
-                searched[k] = (FrontPoint(point.run, *result, "search"), record, unit)
+                error, distance, reproduces = result
+                searched[k] = (
+                    FrontPoint(point.run, error, distance, "search", reproduces),
+                    record,
+                    unit,
+                )
                 checked[k] = True
 
 
@@ -547,17 +579,16 @@ def _swim(config: FitConfig, unit, source: str) -> analysis.SwimAnalysis | str:
 
 
 def _front_swimmer():
-    """`timing_cost`'s ``swim_set``: the swum error and distance of a front's set."""
-    reference = published_reference()
+    """`timing_cost`'s ``swim_set``: the swum error and distance of a front's set, and
+    whether it reproduces the pattern, measured as the study's models are."""
 
     def swim_set(record, unit):
         config = FitConfig.from_dict(record.config)
         swum = _swim(config, unit, f"a set of {record.name}'s front")
         if isinstance(swum, str):
             return None
-        timing = swum.timing
-        distance = timing_distance(timing.onset_phase, timing.positions_bl, reference)[0]
-        return float(swum.error), float(distance)
+        model = ModelTiming.from_swim(record, config, swum)
+        return float(swum.error), float(model.timing_distance), model.check.reproduces
 
     return swim_set
 
