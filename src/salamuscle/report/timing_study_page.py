@@ -153,9 +153,10 @@ def cost_figure(models, path: Path) -> Path:
 
 def timing_cost_figure(study, path: Path) -> Path:
     """The front of kinematic error against timing distance from the published onsets
-    (`salamuscle.studies.timing.TimingCost`): the front's sets, coloured by run, joined by
-    the step line no set of the study crosses; every model's best set swum (a larger
-    marker, filled where it reproduces the animal's pattern)."""
+    (`salamuscle.studies.timing.TimingCost`): the front's sets, coloured by run (ringed
+    where the swim reproduces the animal's pattern), joined by the step line no set of the
+    study crosses; every model's best set swum (a diamond, filled where it reproduces the
+    pattern)."""
     runs = list(study.cost.runs)  # a refused run's best set is no model, its front may be
     colours = matplotlib.colormaps["tab10"]
     fig, ax = subplots(figsize=(8.5, 5.8), layout="constrained")
@@ -167,10 +168,13 @@ def timing_cost_figure(study, path: Path) -> Path:
         ax.scatter(
             error,
             distance,
-            s=14,
+            s=[30 if p.reproduces else 14 for p in points],
             color=[colours(runs.index(p.run) % 10) for p in points],
+            edgecolor=["black" if p.reproduces else "none" for p in points],
             zorder=3,
         )
+        ax.scatter([], [], s=30, color="grey", edgecolor="black",
+                   label="front set that reproduces the pattern")  # fmt: skip
     for model in study.models:
         colour = colours(runs.index(model.run) % 10)
         ax.scatter(
