@@ -97,7 +97,9 @@ def test_the_verdict_says_plainly_which_model_reproduces_the_pattern_and_at_what
 def _record(name, front, **settings):
     config = FitConfig(**{"timing_weight": 1.0, **settings}).to_dict()
     points = [{"error": e, "timing_distance": d, "unit": []} for e, d in front]
-    return SimpleNamespace(name=name, config=config, best_evaluation={"front": points})
+    return SimpleNamespace(
+        name=name, config=config, best_unit=[-1.0], best_evaluation={"front": points}
+    )
 
 
 def test_the_timing_cost_is_the_front_of_the_swum_sets_and_the_searches_at_the_swims_step():
@@ -136,6 +138,20 @@ def test_the_timing_cost_is_the_front_of_the_swum_sets_and_the_searches_at_the_s
     assert within["0.05"] == {"error": 0.4, "run": "b"} and within["0.2"]["error"] == 0.13
     # b's onsets are the animal's pattern: the least error that reproduces it.
     assert cost.least_error_reproducing().run == "b" and cost.points[-1].reproduces
+
+
+def test_a_runs_best_set_joins_the_front_once_as_its_model():
+    model = replace(_model("a", SHIPPED_ONSETS, 1.2, 0.12), timing_distance=0.30)
+    # The search scored the best set a rounding below the swim: without the skip it would
+    # be swum again.
+    record = _record("a", [(0.12 - 1e-12, 0.30), (0.2, 0.08)])
+    for k, p in enumerate(record.best_evaluation["front"]):
+        p["unit"] = [float(k)]
+    record.best_unit = [0.0]  # the best set, on the run's own front
+    asked = []
+    cost = timing_cost([model], [record], lambda r, unit: asked.append(unit) or (0.2, 0.08, False))
+    assert asked == [[1.0]]
+    assert [(p.error, p.source) for p in cost.points] == [(0.12, "swim"), (0.2, "search")]
 
 
 def test_the_front_holds_only_swum_sets_and_takes_the_next_where_a_swim_is_refused():

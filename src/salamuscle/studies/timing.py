@@ -452,13 +452,15 @@ def timing_cost(
     """The `TimingCost` of ``models`` and the stored ``records`` (`RunRecord`) of the
     study's runs. ``swim_set(record, unit)`` swims a set of a run's search front, giving
     (error, timing distance, whether it reproduces the pattern) or None where the swim
-    refuses it; the front is then built
-    from swims only: its search sets are swum, the refused ones left off, until every set
-    on it is swum. Without ``swim_set`` the searches' own numbers are taken."""
+    refuses it; the front is then built from swims only: its search sets are swum, the
+    refused ones left off, until every set on it is swum. Without ``swim_set`` the
+    searches' own numbers are taken. A run's best set, which lies on its own front, joins
+    once, as its model."""
     swum = [
         FrontPoint(m.run, float(m.error), float(m.timing_distance), "swim", m.check.reproduces)
         for m in models
     ]
+    modelled = {m.run for m in models}
     searched = []  # (point, record, unit)
     for record in records:
         config = FitConfig.from_dict(record.config)
@@ -467,7 +469,10 @@ def timing_cost(
             and config.timing_reference in (None, "published")
             and _searched_as_swum(config)
         ):
+            best = list(record.best_unit) if record.name in modelled else None
             for p in (record.best_evaluation or {}).get("front", []):
+                if p["unit"] == best:  # swum already, as the run's model
+                    continue
                 point = FrontPoint(record.name, p["error"], p["timing_distance"], "search")
                 searched.append((point, record, p["unit"]))
     checked = [swim_set is None] * len(searched)
@@ -559,7 +564,7 @@ def study_runs(
         run, reason = refusals[0]
         raise InputError(f"no run's best set swims: run {run!r}: {reason}")
     progress("swimming the sets on the searches' fronts")
-    cost = timing_cost(models, records, _front_swimmer())
+    cost = timing_cost(models, records, _swim_front_set)
     return TimingStudy(tuple(models), verdict(models), cost, tuple(refusals))
 
 
@@ -578,19 +583,16 @@ def _swim(config: FitConfig, unit, source: str) -> analysis.SwimAnalysis | str:
     return swum
 
 
-def _front_swimmer():
-    """`timing_cost`'s ``swim_set``: the swum error and distance of a front's set, and
-    whether it reproduces the pattern, measured as the study's models are."""
-
-    def swim_set(record, unit):
-        config = FitConfig.from_dict(record.config)
-        swum = _swim(config, unit, f"a set of {record.name}'s front")
-        if isinstance(swum, str):
-            return None
-        model = ModelTiming.from_swim(record, config, swum)
-        return float(swum.error), float(model.timing_distance), model.check.reproduces
-
-    return swim_set
+def _swim_front_set(record, unit) -> tuple[float, float, bool] | None:
+    """`timing_cost`'s ``swim_set``: the swum error and distance of a set of ``record``'s
+    front, and whether it reproduces the pattern, measured as the study's models are;
+    None where the swim refuses it."""
+    config = FitConfig.from_dict(record.config)
+    swum = _swim(config, unit, f"a set of {record.name}'s front")
+    if isinstance(swum, str):
+        return None
+    model = ModelTiming.from_swim(record, config, swum)
+    return float(swum.error), float(model.timing_distance), model.check.reproduces
 
 
 def write_timing_study(study: TimingStudy, out: Path, overwrite: bool = False) -> list[Path]:
