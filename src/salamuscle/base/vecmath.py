@@ -7,7 +7,12 @@ turns into AVX instructions. Integer conversions use `math.trunc` (one instructi
 `int()` (a call), and squares are products (numba compiles ``x ** 2`` into a loop). A
 double's exponent is read and written through its bits (`_bits_of_float`,
 `_float_from_bits`: LLVM bitcasts, which vectorise as they cost nothing), not by chains
-of compares and scalings.
+of compares and scalings. The polynomials are evaluated by Estrin's scheme (pairs of
+terms, then the powers y^2, y^4, y^8), not Horner's: a lane's chain of dependent
+operations is a third as long, and the engine's loops wait on that chain's latency, not
+on the multipliers (exp and sin/cos take 0.5 us per 256 lanes instead of 0.9-1.0 on one
+AVX2 core; `benchmarks/vecmath.py`). The sums round in another order than the series
+written out, within the same bounds.
 """
 
 import math
@@ -36,6 +41,14 @@ ONE_BITS = EXPONENT_BIAS << MANTISSA_BITS  # the bits of 1.0
 LOG2_E = 1.0 / math.log(2.0)
 LN_2 = math.log(2.0)
 SQRT_2 = math.sqrt(2.0)
+# x + SHIFTER, for whole x with |x| < 2^51, holds x in the low bits of its mantissa.
+SHIFTER = 1.5 * 2.0**52
+SHIFTER_BITS = int(np.float64(SHIFTER).view(np.int64))
+# Taylor coefficients: 1/k! (exp), (-1)^k/(2k+1)! (sin x / x), (-1)^k/(2k)! (cos x), as
+# tuples that numba folds into constants.
+_E = tuple(1.0 / math.factorial(k) for k in range(14))
+_S = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(11))
+_C = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(11))
 
 
 @intrinsic
@@ -63,61 +76,27 @@ def exp_nonpositive(x):
     """exp(x) for x <= 0, to (1 + |x|) 1e-16 relative; 0 below -64 (exp(x) < 2e-28 there).
 
     exp(x) = 2^t, t = x log2(e) = -m + f with m a whole number and f in [0, 1): 2^f is a
-    Taylor series about f = 1/2, 2^-m a double built from its exponent bits (normal for
-    m <= 93, so sqrt(2) 2^-m is exact).
+    Taylor series about f = 1/2 to the 13th power, 2^-m a double built from its exponent
+    bits (normal for m <= 93, so sqrt(2) 2^-m is exact).
     """
     if not x > -64.0:  # also NaN, which stays NaN
         return 0.0 if x <= -64.0 else x
     t = x * LOG2_E
     whole = np.floor(t)
     y = (t - whole - 0.5) * LN_2  # |y| <= ln(2)/2: the remainder is below 5e-18
-    p = 1.0 + y * (
-        1.0
-        + y
-        / 2.0
-        * (
-            1.0
-            + y
-            / 3.0
-            * (
-                1.0
-                + y
-                / 4.0
-                * (
-                    1.0
-                    + y
-                    / 5.0
-                    * (
-                        1.0
-                        + y
-                        / 6.0
-                        * (
-                            1.0
-                            + y
-                            / 7.0
-                            * (
-                                1.0
-                                + y
-                                / 8.0
-                                * (
-                                    1.0
-                                    + y
-                                    / 9.0
-                                    * (
-                                        1.0
-                                        + y
-                                        / 10.0
-                                        * (1.0 + y / 11.0 * (1.0 + y / 12.0 * (1.0 + y / 13.0)))
-                                    )
-                                )
-                            )
-                        )
-                    )
-                )
-            )
-        )
+    y2 = y * y
+    y4 = y2 * y2
+    # The terms from y^2 on by Estrin's scheme; the last two steps as Horner's, whose
+    # final sum rounds once (0.5 ulp, as the series written out).
+    rest = (
+        ((_E[2] + _E[3] * y) + (_E[4] + _E[5] * y) * y2)
+        + ((_E[6] + _E[7] * y) + (_E[8] + _E[9] * y) * y2) * y4
+        + ((_E[10] + _E[11] * y) + (_E[12] + _E[13] * y) * y2) * (y4 * y4)
     )
-    m = np.int64(math.trunc(-whole))  # 0 .. 93
+    p = 1.0 + y * (1.0 + y * rest)
+    # m = -whole, 0 .. 93, read from the low bits of SHIFTER - whole: AVX2 has no vector
+    # conversion of doubles to int64, and math.trunc's would be done lane by lane.
+    m = _bits_of_float(SHIFTER - whole) - SHIFTER_BITS
     value = SQRT_2 * _float_from_bits((EXPONENT_BIAS - m) << MANTISSA_BITS) * p
     return value if value < 1.0 else 1.0  # rounding must not lift exp(-0) above 1
 
@@ -130,73 +109,23 @@ def sin_cos(x):
     double-angle formulas.
     """
     y = 0.5 * x
-    y2 = y * y
+    z = y * y
+    z2 = z * z
+    z4 = z2 * z2
+    z8 = z4 * z4
     sin_half = y * (
         1.0
-        - y2
-        / 6.0
+        + z
         * (
-            1.0
-            - y2
-            / 20.0
-            * (
-                1.0
-                - y2
-                / 42.0
-                * (
-                    1.0
-                    - y2
-                    / 72.0
-                    * (
-                        1.0
-                        - y2
-                        / 110.0
-                        * (
-                            1.0
-                            - y2
-                            / 156.0
-                            * (
-                                1.0
-                                - y2
-                                / 210.0
-                                * (1.0 - y2 / 272.0 * (1.0 - y2 / 342.0 * (1.0 - y2 / 420.0)))
-                            )
-                        )
-                    )
-                )
-            )
+            ((_S[1] + _S[2] * z) + (_S[3] + _S[4] * z) * z2)
+            + ((_S[5] + _S[6] * z) + (_S[7] + _S[8] * z) * z2) * z4
+            + (_S[9] + _S[10] * z) * z8
         )
     )
-    cos_half = 1.0 - y2 / 2.0 * (
-        1.0
-        - y2
-        / 12.0
-        * (
-            1.0
-            - y2
-            / 30.0
-            * (
-                1.0
-                - y2
-                / 56.0
-                * (
-                    1.0
-                    - y2
-                    / 90.0
-                    * (
-                        1.0
-                        - y2
-                        / 132.0
-                        * (
-                            1.0
-                            - y2
-                            / 182.0
-                            * (1.0 - y2 / 240.0 * (1.0 - y2 / 306.0 * (1.0 - y2 / 380.0)))
-                        )
-                    )
-                )
-            )
-        )
+    cos_half = 1.0 + z * (
+        ((_C[1] + _C[2] * z) + (_C[3] + _C[4] * z) * z2)
+        + ((_C[5] + _C[6] * z) + (_C[7] + _C[8] * z) * z2) * z4
+        + (_C[9] + _C[10] * z) * z8
     )
     return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
 
@@ -225,25 +154,12 @@ def log_positive(x):
     m = -(np.float64(exponent) + (1.0 if high else 0.0))
     s = (z - 1.0) / (z + 1.0)
     s2 = s * s
+    s4 = s2 * s2
+    s8 = s4 * s4
     series = 1.0 + s2 * (
-        1.0 / 3.0
-        + s2
-        * (
-            1.0 / 5.0
-            + s2
-            * (
-                1.0 / 7.0
-                + s2
-                * (
-                    1.0 / 9.0
-                    + s2
-                    * (
-                        1.0 / 11.0
-                        + s2 * (1.0 / 13.0 + s2 * (1.0 / 15.0 + s2 * (1.0 / 17.0 + s2 / 19.0)))
-                    )
-                )
-            )
-        )
+        ((1.0 / 3.0 + s2 / 5.0) + (1.0 / 7.0 + s2 / 9.0) * s4)
+        + ((1.0 / 11.0 + s2 / 13.0) + (1.0 / 15.0 + s2 / 17.0) * s4) * s8
+        + s8 * s8 / 19.0
     )
     value = 2.0 * s * series - m * LN_2
     return value if x == x else x
