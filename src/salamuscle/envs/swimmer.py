@@ -43,6 +43,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from salamuscle.base import validation
 from salamuscle.base.errors import InputError
 from salamuscle.engine.batch import TORQUE_SWITCH
+from salamuscle.envs.outcome import first_outside, observe, period_outcome, take_state
 from salamuscle.io.parameter_file import default_set, load_parameters
 from salamuscle.model import morphology
 from salamuscle.model.cpg import CPG, node_tables
@@ -123,6 +124,7 @@ class SwimmerBatch:
         self._torque_in[:, :, TORQUE_SWITCH] = np.inf
         self._held = np.zeros((self.n, na, 2))
         self._stretch = np.ones((self.n, na, 2))
+        self._no_stretch = np.zeros((self.n, 0))
         self._r = params.r[0]
         self.observation_size = 2 * nj + 5 + (2 * na if observe_muscles else 0)
         self._box = self._action_box()
@@ -173,12 +175,11 @@ class SwimmerBatch:
             raise InputError(
                 f"actions must be ({self.n}, {box.shape[0]}), got shape {actions.shape}."
             )
-        outside = (actions < box.low) | (actions > box.high) | ~np.isfinite(actions)
-        if outside.any():
-            k = np.argwhere(outside)[0]
+        i, k = first_outside(actions, box.low, box.high)
+        if i >= 0:
             raise InputError(
-                f"action {k[1]} of copy {k[0]} is {actions[tuple(k)]:g}, outside its box "
-                f"[{box.low[k[1]]:g}, {box.high[k[1]]:g}]."
+                f"action {k} of copy {i} is {actions[i, k]:g}, outside its box "
+                f"[{box.low[k]:g}, {box.high[k]:g}]."
             )
         if self.control == "muscles":
             self._held[:] = actions.reshape(self.n, self.n_actuated, 2)
@@ -199,8 +200,7 @@ class SwimmerBatch:
             cpg_state=self.osc if self.control == "cpg" else None,
             held_stimulation=self._held if self.control == "muscles" else None,
         )
-        self.q = np.concatenate([out["base"][:, -1], out["theta"][:, -1]], axis=1)
-        self.v = np.concatenate([out["base_vel"][:, -1], out["thetad"][:, -1]], axis=1)
+        take_state(out["base"], out["base_vel"], out["theta"], out["thetad"], self.q, self.v)
         # self.a holds the activations at the end: the engine leaves them there
         if self.observe_muscles:
             d = self.robot.segment_lengths
@@ -208,38 +208,37 @@ class SwimmerBatch:
             theta = np.nan_to_num(np.clip(self.q[:, 3 : 3 + self.n_actuated], -3.0, 3.0))
             left, right = muscle_lengths(theta, d, self._r)
             self._stretch = np.stack([left / d, right / d], axis=-1)
-        whole = out["stop_time"] >= self.period - 0.5 * self.dt
-        self.stop_run = np.where(whole, self.stop_run + self.period, 0.0)
-        power = out["energy"].sum(axis=(1, 2)) / self.period  # W
-        speed = (self.q[:, 0] - x_before) / self.period / self.body_length  # BL/s
-        rewards = speed - self.energy_weight * power / self.mass
-        ok = out["ok"] & np.isfinite(self.q).all(axis=1)
-        held_stop = (self.stop_run >= self.stop_hold - 0.5 * self.dt).any(axis=1)
-        terminated = ~ok | held_stop
-        # A copy that blew up goes on from its start until it is reset: its numbers are
-        # never returned as fresh ones.
-        rewards = np.where(ok, rewards, 0.0)
-        speed, power = np.where(ok, speed, 0.0), np.where(ok, power, 0.0)
+        rewards, terminated = np.empty(self.n), np.empty(self.n, dtype=bool)
+        speed, power = np.empty(self.n), np.empty(self.n)
+        held_stop = np.empty(self.n, dtype=bool)
+        period_outcome(
+            self.q,
+            x_before,
+            out["energy"],
+            out["ok"],
+            out["stop_time"],
+            self.stop_run,
+            self.period,
+            self.dt,
+            self.stop_hold,
+            self.body_length,
+            self.mass,
+            self.energy_weight,
+            rewards,
+            terminated,
+            speed,
+            power,
+            held_stop,
+        )
         info = {"speed_bl_per_s": speed, "metabolic_power_w": power, "stop_held": held_stop}
         return self.observations(), rewards, terminated, info
 
     def observations(self) -> np.ndarray:
         """The copies' observations (n, size), float32."""
-        nj = self.n_joints
-        heading = self.q[:, 2]
-        c, s = np.cos(heading), np.sin(heading)
-        vx, vy = self.v[:, 0], self.v[:, 1]
-        forward = (c * vx + s * vy) / self.body_length
-        lateral = (-s * vx + c * vy) / self.body_length
-        parts = [
-            self.q[:, 3 : 3 + nj],
-            self.v[:, 3 : 3 + nj],
-            np.stack([forward, lateral, self.v[:, 2], c, s], axis=1),
-        ]
-        if self.observe_muscles:
-            parts.append(self._stretch.reshape(self.n, -1))
-        obs = np.concatenate(parts, axis=1)
-        return np.where(np.isfinite(obs), obs, 0.0).astype(np.float32)
+        obs = np.empty((self.n, self.observation_size), dtype=np.float32)
+        stretch = self._stretch.reshape(self.n, -1) if self.observe_muscles else self._no_stretch
+        observe(self.q, self.v, self.n_joints, self.body_length, stretch, obs)
+        return obs
 
 
 class SwimEnv(gym.Env):
