@@ -145,7 +145,7 @@ def _run(arena, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outpu
         if part == 12:
             batch._points(links, arena, lane)
         if part == 13:
-            forces.energy_rates(UMBERGER_2010, na, arena, w, v_rel, 0.5, True, dt, False)
+            forces.energy_rates(UMBERGER_2010, na, arena, w, v_rel, 0.5, True, dt, False, False)
         if whole:
             k += 1
     return k

@@ -18,7 +18,7 @@ FIELDS = {
     "TISSUE_K": 1, "TISSUE_C": 1, "FIBRE": 10, "FIBRE_V": 10, "FIBRE_EV": 2,
     "FIBRE_V_EV": 2, "FIBRE_HAT": 2, "MTU_A": 2, "MTU_B": 2, "MTU_L_EV": 2,
     "TENDON_SLACK": 1, "TAU_SHIFT": 1, "ACT_FAST": 10, "ACT_FAST_EVAL": 2,
-    "ACT_FAST_USED": 2, "FAST_FRACTION": 1, "ZIG_V": 1, "ZIG_D": 1,
+    "ACT_FAST_USED": 2, "FAST_FRACTION": 1, "ZIG_V": 1, "ZIG_D": 1, "F_LENGTH": 2,
 }  # fmt: skip
 
 

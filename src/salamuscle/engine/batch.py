@@ -781,7 +781,9 @@ def _forces(
         types,
     )
     if mode == MODE_MUSCLE and energy_model >= 0:
-        energy_rates(energy_model, na, arena, w, v_rel, slow_fraction, clamp, energy_h, types)
+        energy_rates(
+            energy_model, na, arena, w, v_rel, slow_fraction, clamp, energy_h, tendons, types
+        )
 
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH, error_model=ERROR_MODEL)

@@ -21,6 +21,7 @@ from salamuscle.engine.lanes import (
     ENERGY,
     ENERGY_RATE,
     F_ACTIVE,
+    F_LENGTH,
     F_MAX,
     FAST_FRACTION,
     FIBRE_EV,
@@ -66,7 +67,7 @@ from salamuscle.model.energy import (
     BHARGAVA_2004,
     UMBERGER_2003,
     UMBERGER_2010,
-    metabolic_rate_kernel,
+    metabolic_rate_given_fl_kernel,
 )
 from salamuscle.model.fibres import (
     FAST_SPEED_RATIO,
@@ -80,6 +81,7 @@ from salamuscle.model.muscle import (
     T_ACTIVATION,
     activation_step_euler_kernel,
     activation_step_exact_kernel,
+    force_length_kernel,
 )
 from salamuscle.model.tendon import unit_side_kernel
 from salamuscle.model.wave import joint_wave_kernel
@@ -248,6 +250,9 @@ def joint_torques(
                 fast = arena[at(r_, FAST_FRACTION) + b]
                 f_max = arena[at(r_, F_MAX) + b]
                 l_opt = arena[at(r_, L_OPT) + b]
+                # The muscle's force below computes the same f_l: LLVM computes it once.
+                arena[at(r_, F_LENGTH) + b] = force_length_kernel(l_left, l_opt, w)
+                arena[at(r_, F_LENGTH + 1) + b] = force_length_kernel(l_right, l_opt, w)
                 # The damping is the steeper force-velocity slope at the evaluated velocity
                 # and at the step's start (slot START): where the two lie on either side
                 # of the kink at v = 0, BDF2 with the shallower one rings at the step rate
@@ -418,30 +423,60 @@ def motor_step(arena, n_joints, t, h, decay, mean_factor):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def energy_rates(model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types):
+def energy_rates(
+    model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, tendons, types
+):
     """Metabolic rate (`ENERGY_RATE`, W) of every muscle from the last force evaluation;
     `ENERGY` += rate * ``energy_h``. With fibre ``types`` the model sees the muscle's own
     slow share, its fast fibres' v_max and their force-weighted activation, instead of the
-    one population's ``slow_fraction`` and ``v_rel``."""
+    one population's ``slow_fraction`` and ``v_rel``. Without ``tendons`` the force-length
+    factor is the force evaluation's (`F_LENGTH`); with them, the fibre's, computed here."""
     # One loop per model, each with its model a constant: a loop whose lanes may take any
     # model's branch computes them all (its vector body cannot branch).
     if model == UMBERGER_2003:
         _energy_rates_of(
-            UMBERGER_2003, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+            UMBERGER_2003,
+            n_muscle_joints,
+            arena,
+            w,
+            v_rel,
+            slow_fraction,
+            clamp,
+            energy_h,
+            tendons,
+            types,
         )
     elif model == UMBERGER_2010:
         _energy_rates_of(
-            UMBERGER_2010, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+            UMBERGER_2010,
+            n_muscle_joints,
+            arena,
+            w,
+            v_rel,
+            slow_fraction,
+            clamp,
+            energy_h,
+            tendons,
+            types,
         )
     else:
         _energy_rates_of(
-            BHARGAVA_2004, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+            BHARGAVA_2004,
+            n_muscle_joints,
+            arena,
+            w,
+            v_rel,
+            slow_fraction,
+            clamp,
+            energy_h,
+            tendons,
+            types,
         )
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def _energy_rates_of(
-    model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, types
+    model, n_muscle_joints, arena, w, v_rel, slow_fraction, clamp, energy_h, tendons, types
 ):
     v_fast = FAST_SPEED_RATIO * v_rel if types else v_rel
     for j in range(n_muscle_joints):
@@ -451,17 +486,24 @@ def _energy_rates_of(
                 fast = arena[at(r_, FAST_FRACTION) + b]
                 a_slow = arena[at(r_, ACT_USED + s) + b]
                 a_mix = (1.0 - fast) * a_slow + fast * arena[at(r_, ACT_FAST_USED + s) + b]
-                rates = metabolic_rate_kernel(
+                length = arena[at(r_, LENGTH + s) + b]
+                l_opt = arena[at(r_, L_OPT) + b]
+                f_l = (
+                    force_length_kernel(length, l_opt, w)
+                    if tendons
+                    else arena[at(r_, F_LENGTH + s) + b]
+                )
+                rates = metabolic_rate_given_fl_kernel(
                     model,
                     arena[at(r_, STIM + s) + b],
                     a_mix if types else a_slow,
-                    arena[at(r_, LENGTH + s) + b],
+                    length,
                     arena[at(r_, VELOCITY + s) + b],
                     arena[at(r_, F_ACTIVE + s) + b],
                     arena[at(r_, FORCE + s) + b],
                     arena[at(r_, F_MAX) + b],
-                    arena[at(r_, L_OPT) + b],
-                    w,
+                    l_opt,
+                    f_l,
                     v_fast,
                     (1.0 - fast) if types else slow_fraction,
                     clamp,

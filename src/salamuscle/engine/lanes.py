@@ -90,7 +90,10 @@ FAST_FRACTION = 176
 # Joint j's watch for a step-rate oscillation: its rate at the last step's end and the
 # change over that step (rad/s).
 ZIG_V, ZIG_D = 177, 178
-ROWS = 179
+# Joint j's muscles' force-length factor f_l at the last force evaluation, left and right
+# (+ s), for the energy model (written without tendons; with them it is the fibre's own).
+F_LENGTH = 179
+ROWS = 181
 ROWS_U = np.uint64(ROWS)
 
 # Rows of the lane array: beta of the current stage and of the lane's next step (s), the

@@ -73,6 +73,29 @@ def metabolic_rate_kernel(
     model, u, a, l, v, f_ce, f_total, f_max, l_opt, w, v_max_per_l_opt, slow_fraction, clamp
 ):
     """(activation-maintenance heat, shortening-lengthening heat, work, total) rates in W."""
+    return metabolic_rate_given_fl_kernel(
+        model,
+        u,
+        a,
+        l,
+        v,
+        f_ce,
+        f_total,
+        f_max,
+        l_opt,
+        force_length_kernel(l, l_opt, w),
+        v_max_per_l_opt,
+        slow_fraction,
+        clamp,
+    )
+
+
+@njit(**_KERNEL)
+def metabolic_rate_given_fl_kernel(
+    model, u, a, l, v, f_ce, f_total, f_max, l_opt, f_l, v_max_per_l_opt, slow_fraction, clamp
+):
+    """`metabolic_rate_kernel` with the force-length factor f_l(l) given (the engine's
+    force evaluation has it: one exponential per muscle less)."""
     mass = muscle_mass_kernel(f_max, l_opt)
     work = f_ce * v
     if model == UMBERGER_2010 and v < 0.0:
@@ -89,10 +112,9 @@ def metabolic_rate_kernel(
         excitation = u if u > a else 0.5 * (u + a)
         fast = 1.0 - slow_fraction
         h_am = 128.0 * fast + 25.0
-        f_iso = force_length_kernel(l, l_opt, w)
         stretched = l > l_opt
         if stretched:
-            h_am = 0.4 * h_am + 0.6 * h_am * f_iso
+            h_am = 0.4 * h_am + 0.6 * h_am * f_l
         heat_am = mass * AEROBIC_FACTOR * power_unit(excitation, 0.6) * h_am
         v_norm = v / l_opt  # l_opt/s, shortening positive
         v_max_fast = v_max_per_l_opt
@@ -107,7 +129,7 @@ def metabolic_rate_kernel(
             alpha_lengthening = (4.0 if model == UMBERGER_2003 else 0.3) * alpha_slow
             rate = excitation * alpha_lengthening * -v_norm
         if stretched:
-            rate *= f_iso
+            rate *= f_l
         heat_sl = mass * AEROBIC_FACTOR * rate
     total = heat_am + heat_sl + work
     if clamp and total < 0.0:
