@@ -75,3 +75,31 @@ def test_the_first_action_outside_its_box_is_found_nan_included():
     bad[5] = np.nan
     with pytest.raises(InputError, match=r"action 5 of copy 0 is nan, outside its box \[0, 1\]"):
         env.step(bad)
+
+
+@pytest.mark.parametrize("control", ["muscles", "cpg"])
+def test_records_written_over_are_every_element_a_fresh_call_writes(control):
+    # the env's engine call writes over its last records: filled with a sentinel first,
+    # they must come back equal to freshly allocated ones, muscle and torque records too
+    from salamuscle.envs.swimmer import SwimmerBatch
+
+    batch = SwimmerBatch(20, control=control)
+    held = np.random.default_rng(0).uniform(0, 1, batch._held.shape)
+
+    def call(out):
+        return batch.call.run(
+            batch.q.copy(), batch.v.copy(), batch.a.copy(), batch._torque_in.copy(), 10, 5,
+            True, True, cpg_state=batch.osc.copy() if control == "cpg" else None,
+            held_stimulation=held if control == "muscles" else None, out=out,
+        )  # fmt: skip
+
+    fresh = call(None)
+    stale = {k: np.full_like(v, 7.0) for k, v in fresh.items() if k not in ("held", "cpg_state")}
+    stale["ok"][:] = False
+    again = call(stale)
+    assert again is stale
+    for name, value in fresh.items():
+        np.testing.assert_array_equal(again[name], value, err_msg=name)
+    wrong = dict(stale, theta=np.zeros((20, 2, 3)))
+    with pytest.raises(InputError, match="'theta' is \\(20, 2, 3\\), the call needs"):
+        call(wrong)

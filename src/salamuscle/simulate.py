@@ -699,6 +699,7 @@ class EngineCall:
         record_torques: bool = True,
         cpg_state: np.ndarray | None = None,
         held_stimulation: np.ndarray | None = None,
+        out: dict[str, np.ndarray] | None = None,
     ) -> dict[str, np.ndarray]:
         """The engine's records of ``n_steps`` steps from the state (``q0``, ``v0``, ``a0``;
         the activations ``a0`` are left at their values at the end) with the torque mode's
@@ -709,7 +710,10 @@ class EngineCall:
         ``record_torques`` the torques', have zero time length. With a CPG, its
         oscillators start from ``cpg_state`` (P, N, 3), left there at the end; their phase
         and amplitude are recorded (``osc``) at every record. With the held stimulation,
-        ``held_stimulation`` (P, n_actuated, 2) stimulates the muscles over the call."""
+        ``held_stimulation`` (P, n_actuated, 2) stimulates the muscles over the call.
+        ``out``, the records an earlier call with the same settings returned, is written
+        over instead of allocating new ones (a call made over and over, as an env's step);
+        the engine writes every element of them."""
         n_sets, na = self.muscles.shape[:2]
         nj = self.joints.shape[0]
         recorded_steps = np.arange(0, n_steps + 1, record_every)
@@ -718,28 +722,40 @@ class EngineCall:
         n_rec = recorded_steps.size
         tm = n_rec if record_muscles else 0
         tt = n_rec if record_torques or record_muscles else 0
-        out = {
-            "time": recorded_steps * self.fset[batch.F_DT],
-            "base": np.zeros((n_sets, n_rec, 3)),
-            "base_vel": np.zeros((n_sets, n_rec, 3)),
-            "theta": np.zeros((n_sets, n_rec, nj)),
-            "thetad": np.zeros((n_sets, n_rec, nj)),
-            "points": np.zeros((n_sets, n_rec, self.links.shape[0] + 1, 2)),
-            "stim": np.zeros((n_sets, tm, na, 2)),
-            "act": np.zeros((n_sets, tm, na, 2)),
-            "len": np.zeros((n_sets, tm, na, 2)),
-            "vel": np.zeros((n_sets, tm, na, 2)),
-            "force": np.zeros((n_sets, tm, na, 2)),
-            "torque": np.zeros((n_sets, tt, nj)),
-            "erate": np.zeros((n_sets, tm, na, 2)),
-            "energy": np.zeros((n_sets, na, 2)),
-            "stop_time": np.zeros((n_sets, nj)),
-            "angle_range": np.zeros((n_sets, nj, 2)),
-            "ok": np.zeros(n_sets, dtype=np.bool_),
-            "step_oscillation": np.zeros(n_sets),
-        }
         n_osc = 0 if self.cpg_nodes is None else self.cpg_nodes.shape[1]
-        out["osc"] = np.zeros((n_sets, n_rec if self.cpg else 0, n_osc, 2))
+        shapes = {
+            "base": (n_sets, n_rec, 3),
+            "base_vel": (n_sets, n_rec, 3),
+            "theta": (n_sets, n_rec, nj),
+            "thetad": (n_sets, n_rec, nj),
+            "points": (n_sets, n_rec, self.links.shape[0] + 1, 2),
+            "stim": (n_sets, tm, na, 2),
+            "act": (n_sets, tm, na, 2),
+            "len": (n_sets, tm, na, 2),
+            "vel": (n_sets, tm, na, 2),
+            "force": (n_sets, tm, na, 2),
+            "torque": (n_sets, tt, nj),
+            "erate": (n_sets, tm, na, 2),
+            "energy": (n_sets, na, 2),
+            "stop_time": (n_sets, nj),
+            "angle_range": (n_sets, nj, 2),
+            "step_oscillation": (n_sets,),
+            "osc": (n_sets, n_rec if self.cpg else 0, n_osc, 2),
+        }
+        if out is None:
+            out = {name: np.zeros(shape) for name, shape in shapes.items()}
+            out["ok"] = np.zeros(n_sets, dtype=np.bool_)
+        else:
+            # numba checks no bounds: a record of the wrong shape would be written past
+            for name, shape in shapes.items():
+                if out[name].shape != shape or out[name].dtype != np.float64:
+                    raise InputError(
+                        f"the records to write over do not fit this call: {name!r} is "
+                        f"{out[name].shape}, the call needs {shape}."
+                    )
+            if out["ok"].shape != (n_sets,) or out["ok"].dtype != np.bool_:
+                raise InputError("the records to write over do not fit this call: 'ok'.")
+        out["time"] = recorded_steps * self.fset[batch.F_DT]
         if self.cpg and cpg_state is None:
             raise InputError("an engine call with a CPG needs its oscillators' state.")
         out["cpg_state"] = np.zeros((n_sets, 0, 3)) if cpg_state is None else cpg_state

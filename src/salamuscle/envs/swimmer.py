@@ -125,6 +125,7 @@ class SwimmerBatch:
         self._held = np.zeros((self.n, na, 2))
         self._stretch = np.ones((self.n, na, 2))
         self._no_stretch = np.zeros((self.n, 0))
+        self._records: dict[str, np.ndarray] | None = None  # the last call's, written over
         self._r = params.r[0]
         self.observation_size = 2 * nj + 5 + (2 * na if observe_muscles else 0)
         self._box = self._action_box()
@@ -199,7 +200,9 @@ class SwimmerBatch:
             False,
             cpg_state=self.osc if self.control == "cpg" else None,
             held_stimulation=self._held if self.control == "muscles" else None,
+            out=self._records,
         )
+        self._records = out
         take_state(out["base"], out["base_vel"], out["theta"], out["thetad"], self.q, self.v)
         # self.a holds the activations at the end: the engine leaves them there
         if self.observe_muscles:
