@@ -18,8 +18,9 @@ ratio_vs_sync=X/Y ratio_vs_mujoco=X/Z
         [--sync-steps 10] [--repeats 3] [--energy-weight 0.01] [--dt S]
 
 Each side is timed ``--repeats`` times and its fastest run counts (this machine's speed
-varies within minutes). An env step of the swimmer simulates half as long as one of
-MuJoCo's Swimmer: the simulated seconds per wall second are printed beside.
+varies within minutes); salamuscle's and MuJoCo's timings alternate. An env step of the
+swimmer simulates half as long as one of MuJoCo's Swimmer: the simulated seconds per wall
+second are printed beside.
 """
 
 import argparse
@@ -67,7 +68,6 @@ def main() -> None:
     ours.action_space.seed(1)
     actions = np.stack([ours.action_space.sample() for _ in range(args.steps)])
     _rate(ours, actions[:2], 1)  # compile
-    rate = _rate(ours, actions, args.repeats)
     period = ours.batch.period
 
     sync = gym.vector.SyncVectorEnv([lambda: SwimEnv(**options) for _ in range(args.envs)])
@@ -76,7 +76,12 @@ def main() -> None:
     mujoco = gym.make_vec("Swimmer-v5", num_envs=args.envs, vectorization_mode="sync")
     mujoco.action_space.seed(1)
     mj_actions = np.stack([mujoco.action_space.sample() for _ in range(args.steps)])
-    mj_rate = _rate(mujoco, mj_actions, args.repeats)
+    # Ours and MuJoCo's alternate, one timing each per round, so that both see the same
+    # phases of this machine, whose speed changes within minutes.
+    rate, mj_rate = 0.0, 0.0
+    for _ in range(args.repeats):
+        rate = max(rate, _rate(ours, actions, 1))
+        mj_rate = max(mj_rate, _rate(mujoco, mj_actions, 1))
     mj_period = mujoco.unwrapped.get_attr("dt")[0] if hasattr(mujoco, "get_attr") else 0.04
 
     print(f"{args.envs} copies, control {args.control}, energy weight {args.energy_weight:g}")
