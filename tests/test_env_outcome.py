@@ -103,3 +103,6 @@ def test_records_written_over_are_every_element_a_fresh_call_writes(control):
     wrong = dict(stale, theta=np.zeros((20, 2, 3)))
     with pytest.raises(InputError, match="'theta' is \\(20, 2, 3\\), the call needs"):
         call(wrong)
+    del wrong["theta"]
+    with pytest.raises(InputError, match="'theta' is None, the call needs"):
+        call(wrong)

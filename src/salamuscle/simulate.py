@@ -748,12 +748,14 @@ class EngineCall:
         else:
             # numba checks no bounds: a record of the wrong shape would be written past
             for name, shape in shapes.items():
-                if out[name].shape != shape or out[name].dtype != np.float64:
+                given = out.get(name)
+                if given is None or given.shape != shape or given.dtype != np.float64:
                     raise InputError(
                         f"the records to write over do not fit this call: {name!r} is "
-                        f"{out[name].shape}, the call needs {shape}."
+                        f"{None if given is None else given.shape}, the call needs {shape}."
                     )
-            if out["ok"].shape != (n_sets,) or out["ok"].dtype != np.bool_:
+            ok = out.get("ok")
+            if ok is None or ok.shape != (n_sets,) or ok.dtype != np.bool_:
                 raise InputError("the records to write over do not fit this call: 'ok'.")
         out["time"] = recorded_steps * self.fset[batch.F_DT]
         if self.cpg and cpg_state is None:
