@@ -10,8 +10,8 @@ double's exponent is read and written through its bits (`_bits_of_float`,
 of compares and scalings. The polynomials are evaluated by Estrin's scheme (pairs of
 terms, then the powers y^2, y^4, y^8), not Horner's: a lane's chain of dependent
 operations is a third as long, and the engine's loops wait on that chain's latency, not
-on the multipliers (exp and sin/cos take 0.5 us per 256 lanes instead of 0.9-1.0 on one
-AVX2 core; `benchmarks/vecmath.py`). The sums round in another order than the series
+on the multipliers (exp and sin/cos take 0.55-0.62 us per 256 lanes instead of 0.9-1.0
+on one AVX2 core; `benchmarks/vecmath.py`). The sums round in another order than the series
 written out, within the same bounds.
 """
 
