@@ -59,6 +59,10 @@ def main() -> None:
         "--dt", type=float, default=None, help="search step (s); default: the robot's own"
     )
     parser.add_argument("--integrator", default="bdf2", help="search integrator")
+    parser.add_argument(
+        "--start", default=None, help="start at this set (`fit --start`: e.g. fitted, carried)"
+    )
+    parser.add_argument("--sigma0", type=float, default=None, help="CMA-ES's initial step")
     parser.add_argument("--name", default=NAME, help="the run's name in the store")
     parser.add_argument("--store", type=Path, default=Path("/tmp/realistic30/runs.sqlite"))
     parser.add_argument(
@@ -77,6 +81,8 @@ def main() -> None:
         seed=args.seed,
         dt=args.dt,
         integrator=args.integrator,
+        start=args.start,
+        optimizer_options={} if args.sigma0 is None else {"sigma0": args.sigma0},
     )
     args.store.parent.mkdir(parents=True, exist_ok=True)
     with RunStore(args.store) as store:

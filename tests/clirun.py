@@ -32,16 +32,18 @@ def cli(*args, cwd: Path | None = None) -> Done:
 @dataclass(frozen=True)
 class FitSwum:
     """A small fit's export and its swim: the exported parameter file, the swim's
-    metrics.json and the fit's own best error."""
+    metrics.json, the fit's own best error and the store's summary of its best set."""
 
     exported: Path
     metrics: dict
     fitted_error: float
+    best_evaluation: dict
 
 
-def fit_export_swim(folder: Path, space, name: str) -> FitSwum:
-    """`fit` on ``space`` (6 x 2 CMA-ES, 6 s swims at BDF2 2 ms), `runs export` of its best
-    set, then `swim` of the export, all under ``folder``; each command must exit 0."""
+def fit_export_swim(folder: Path, space, name: str, *fit_args) -> FitSwum:
+    """`fit` on ``space`` (6 x 2 CMA-ES, 6 s swims at BDF2 2 ms; ``fit_args`` added),
+    `runs export` of its best set, then `swim` of the export, all under ``folder``; each
+    command must exit 0."""
     import json
 
     from salamuscle.fitting.store import RunStore
@@ -50,7 +52,7 @@ def fit_export_swim(folder: Path, space, name: str) -> FitSwum:
     fitted = cli(
         "fit", "--space", space, "--population", "6", "--iterations", "2",
         "--duration", "6", "--transient", "3", "--dt", "0.002", "--integrator", "bdf2",
-        "--store", store, "--name", name,
+        "--store", store, "--name", name, *fit_args,
     )  # fmt: skip
     assert fitted.returncode == 0, fitted.stderr
     done = cli("runs", "export", name, "--store", store, "--out", exported)
@@ -61,5 +63,5 @@ def fit_export_swim(folder: Path, space, name: str) -> FitSwum:
     )  # fmt: skip
     assert swum.returncode == 0, swum.stderr
     metrics = json.loads((folder / "swim" / "metrics.json").read_text())
-    best = RunStore(store).run(name).best_evaluation["error"]
-    return FitSwum(exported, metrics, best)
+    best = RunStore(store).run(name).best_evaluation
+    return FitSwum(exported, metrics, best["error"], best)

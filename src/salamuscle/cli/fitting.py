@@ -104,6 +104,26 @@ def _fit_loop(bar, label: str, total: int, done: int):
     return progress
 
 
+def _optimizer_options(optimizer: str, topology: str | None, sigma0: float | None) -> dict:
+    """``--topology`` (PSO) and ``--sigma0`` (CMA-ES) as the optimiser's options."""
+    if sigma0 is not None and optimizer != "cmaes":
+        raise InputError(f"--sigma0 is a CMA-ES setting; optimizer {optimizer!r} has none.")
+    options = {} if topology is None else {"topology": topology}
+    return options | ({} if sigma0 is None else {"sigma0": sigma0})
+
+
+def _frequency_list(text: str | None) -> list[float]:
+    """``--frequencies``' comma-separated numbers (Hz)."""
+    if text is None:
+        return []
+    try:
+        return [float(part) for part in text.split(",")]
+    except ValueError:
+        raise InputError(
+            f"--frequencies must be numbers (Hz) separated by commas, got {text!r}."
+        ) from None
+
+
 @app.command()
 @clean_errors
 def fit(
@@ -117,6 +137,14 @@ def fit(
         ),
     ] = "full",
     frequency: Annotated[float, typer.Option(help="Swimming (EMG) frequency (Hz).")] = 1.0,
+    frequencies: Annotated[
+        str | None,
+        typer.Option(
+            help="Score each set at each of these frequencies (Hz, comma-separated, "
+            "--frequency among them; a CPG space, whose drive sets each): the error is their "
+            "mean (docs/fitting.md)."
+        ),
+    ] = None,
     population: Annotated[
         int, typer.Option(help="Sets (particles) per iteration.")
     ] = defaults.POPULATION,
@@ -190,6 +218,18 @@ def fit(
         ),
     ] = None,
     motor_armature: MotorArmatureOption = 0.0,
+    start: Annotated[
+        str | None,
+        typer.Option(
+            help="Start CMA-ES's search at this set: a parameter file for the robot, or a "
+            "named set (one made for another robot is carried along the body; "
+            "docs/fitting.md, 'Where the search starts')."
+        ),
+    ] = None,
+    sigma0: Annotated[
+        float | None,
+        typer.Option(help="CMA-ES's initial step size (box widths; default 0.3)."),
+    ] = None,
     scheduler: SchedulerOption = None,
 ) -> None:
     """Fit the muscle parameters so that the robot swims like the salamander."""
@@ -215,7 +255,7 @@ def fit(
             integrator=integrator,
             fitness=fitness,
             target=str(target) if target else None,
-            optimizer_options={} if topology is None else {"topology": topology},
+            optimizer_options=_optimizer_options(optimizer, topology, sigma0),
             w=w,
             limit_penalty=limit_penalty,
             water=water_options(water),
@@ -224,11 +264,15 @@ def fit(
             timing_weight=timing_weight,
             timing_reference=timing_reference,
             motor_armature=motor_armature,
+            frequencies=_frequency_list(frequencies),
+            start=start,
         )
-        config.build()  # every input is checked before the store is touched
+        built_space, built = config.build()  # every input is checked before the store is touched
+        config.start_point(built_space, built.robot)
         name = name or (
             f"{Path(robot).stem}{'' if not no_tail else '-notail'}_{Path(space).stem}_"
-            f"{frequency:g}Hz_{optimizer}_seed{seed}"
+            f"{'+'.join(f'{f:g}' for f in config.frequencies) or f'{frequency:g}'}Hz_"
+            f"{optimizer}_seed{seed}"
             f"{'' if config.emg_wave_speed == 1.0 else f'_emg{config.emg_wave_speed:g}'}"
         )
     if resume:

@@ -62,7 +62,9 @@ class DaskExecutor:
         parts = self.client.gather(futures)
         return Evaluation(
             *(
-                np.concatenate([getattr(p, f) for p in parts])
+                None
+                if getattr(parts[0], f) is None
+                else np.concatenate([getattr(p, f) for p in parts])
                 for f in Evaluation.__dataclass_fields__
             )
         )

@@ -409,7 +409,8 @@ class _StandardNormal:
 class CMAES:
     """pycma's `CMAEvolutionStrategy` over [0, 1]^dimension, minimising.
 
-    Starts at the box centre with step size `sigma0` (in box widths), popsize = population and
+    Starts at ``x0`` (a point of the box; default its centre) with step size `sigma0` (in box
+    widths), popsize = population and
     pycma's own bound handling (`BoundTransform`) for bounds [0, 1]; the points handed out are
     additionally clipped to [0, 1] (pycma is told the points it proposed). Non-finite costs are
     told to pycma as a finite penalty (the worst finite cost of the batch plus 1 + |worst|, or
@@ -435,6 +436,7 @@ class CMAES:
         seed: int = 0,
         *,
         sigma0: float = DEFAULT_SIGMA0,
+        x0: Any = None,
     ) -> None:
         import cma
 
@@ -444,6 +446,12 @@ class CMAES:
         self.sigma0 = float(validation.in_closed("sigma0", _real("sigma0", sigma0), 0.0, 1.0))
         if self.sigma0 <= 0:
             raise InputError(f"sigma0 must be > 0 (in box widths), got {self.sigma0:g}.")
+        start = np.full(self.dimension, 0.5) if x0 is None else np.asarray(x0, dtype=float)
+        if start.shape != (self.dimension,) or not np.all((start >= 0) & (start <= 1)):
+            raise InputError(
+                f"x0 must be {self.dimension} values in [0, 1] (a point of the unit box), "
+                f"got shape {start.shape}."
+            )
 
         randn_seed, global_seed = np.random.SeedSequence(self.seed).spawn(2)
         self._randn = _StandardNormal(randn_seed)
@@ -461,7 +469,7 @@ class CMAES:
         }
         with self._pycma_rng(), warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            self._es = cma.CMAEvolutionStrategy([0.5] * self.dimension, self.sigma0, options)
+            self._es = cma.CMAEvolutionStrategy(start.tolist(), self.sigma0, options)
         self._proposed: list[np.ndarray] | None = None
         self._asked_x: np.ndarray | None = None
         self._best_x = np.full(self.dimension, np.nan)
@@ -558,7 +566,7 @@ class CMAES:
 # --------------------------------------------------------------------------- entry points
 
 _PSO_OPTIONS = ("topology", "inertia", "cognitive", "social", "max_velocity")
-_CMAES_OPTIONS = ("sigma0",)
+_CMAES_OPTIONS = ("sigma0", "x0")
 
 
 def make_optimizer(
@@ -567,7 +575,8 @@ def make_optimizer(
     """A new optimiser of kind `name` ("pso" or "cmaes") over [0, 1]^dimension.
 
     Options: for "pso" topology ("global" or "ring"), inertia, cognitive, social, max_velocity
-    (box widths per iteration, one number or one per dimension); for "cmaes" sigma0 (box widths).
+    (box widths per iteration, one number or one per dimension); for "cmaes" sigma0 (box widths)
+    and x0 (the start, a point of the unit box).
     """
     if name == "pso":
         _unknown_options(name, options, _PSO_OPTIONS)

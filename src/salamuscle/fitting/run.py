@@ -24,9 +24,10 @@ from salamuscle.fitting.executors import LocalExecutor
 from salamuscle.fitting.objective import FITNESS, Objective
 from salamuscle.fitting.optimizers import KINDS as OPTIMIZERS
 from salamuscle.fitting.optimizers import make_optimizer, restore
-from salamuscle.fitting.spaces import ParameterSpace, load_space
+from salamuscle.fitting.spaces import ParameterSpace, carried_parameters, load_space
 from salamuscle.fitting.store import RunStore
 from salamuscle.fitting.timing_objective import load_reference, pareto_front
+from salamuscle.io.parameter_file import NAMED_SETS, load_parameters
 from salamuscle.model import morphology
 from salamuscle.model.emg import DEFAULT_EMG_WAVE_SPEED
 from salamuscle.model.parameters import MuscleParameters
@@ -53,7 +54,11 @@ class FitConfig:
     (`salamuscle.fitting.timing_objective`); with a timing term the run also keeps the
     front of error against timing distance over every set it evaluated. ``motor_armature``
     (kg*m^2) fits the body with the robot's motors (docs/robot.md), and its report swims
-    it so."""
+    it so. ``frequencies`` (Hz; a CPG space) scores each set at each of them, its drive
+    setting each, with the mean of the errors (`Objective.frequencies`); ``frequency`` must
+    then be one of them (the one the report swims and the exported time lag is for).
+    Empty: ``frequency`` alone. ``start`` (a named set or a parameter file; CMA-ES) is
+    where the search starts (`start_point`)."""
 
     robot: str = "salamander"
     tail: bool = True
@@ -78,8 +83,28 @@ class FitConfig:
     timing_weight: float = 0.0
     timing_reference: str | None = None
     motor_armature: float = 0.0
+    frequencies: list[float] = field(default_factory=list)
+    start: str | None = None
 
     def __post_init__(self) -> None:
+        if self.start is not None and self.optimizer != "cmaes":
+            raise InputError(
+                f"a start sets CMA-ES's initial mean; optimizer {self.optimizer!r} has none."
+            )
+        if self.start is not None and "x0" in self.optimizer_options:
+            raise InputError("give a start or optimizer option x0, not both.")
+        if not isinstance(self.frequencies, list | tuple) or not all(
+            isinstance(f, int | float) and not isinstance(f, bool) for f in self.frequencies
+        ):
+            raise InputError(
+                f"frequencies must be a list of numbers (Hz), got {self.frequencies!r}."
+            )
+        object.__setattr__(self, "frequencies", [float(f) for f in self.frequencies])
+        if self.frequencies and self.frequency not in self.frequencies:
+            raise InputError(
+                f"the frequency ({self.frequency:g} Hz, the one the report swims) must be one "
+                f"of the scored frequencies {self.frequencies}."
+            )
         if self.optimizer not in OPTIMIZERS:
             raise InputError(
                 f"optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}."
@@ -143,8 +168,24 @@ class FitConfig:
             timing_weight=self.timing_weight,
             timing_reference=load_reference(self.timing_reference) if self.timing_weight else None,
             motor_armature=self.motor_armature,
+            frequencies=tuple(self.frequencies),
         )
         return space, objective
+
+    def start_point(self, space: ParameterSpace, robot) -> np.ndarray | None:
+        """The unit-box point (D,) of the ``start`` set (None: the box's centre): a parameter
+        file for the robot, or a named set, carried along the body where it was made for
+        another robot (`salamuscle.fitting.spaces.carried_parameters`); the CPG's
+        dimensions at their centres."""
+        if self.start is None:
+            return None
+        named = NAMED_SETS.get(self.start)
+        if named is not None and named.robot is not None:
+            source = morphology.preset(named.robot, named.tail)
+            params = carried_parameters(named.parameters(source), source, robot)
+        else:
+            params = load_parameters(self.start, robot)[0]
+        return space.encode(params)[0]
 
     def swim_setup(
         self,
@@ -176,7 +217,7 @@ class FitConfig:
             moment_arm=objective.moment_arm,
             emg_wave_speed=objective.emg_wave_speed,
             motor_armature=objective.motor_armature,
-            cpg=None if tables is None else objective.cpgs(tables)[0],
+            cpg=None if tables is None else objective.cpgs(tables, [self.frequency])[0],
         )
 
 
@@ -274,12 +315,14 @@ def run_fit(
         optimizer = restore(state)
     else:
         start = 0
+        start_at = config.start_point(space, objective.robot)
         optimizer = make_optimizer(  # before the store: bad options leave no trace
             config.optimizer,
             space.dimension,
             config.population,
             config.seed,
             **config.optimizer_options,
+            **({} if start_at is None else {"x0": start_at}),
         )
         if not resume:
             store.create_run(name, config.to_dict(), __version__, config.seed)
@@ -304,7 +347,7 @@ def run_fit(
         optimizer.tell(unit, -evaluation.fitness)
         leader = int(np.argmax(evaluation.fitness))
         if -evaluation.fitness[leader] == optimizer.best_cost:  # the best is of this swarm
-            best_evaluation = evaluation.summary(leader)
+            best_evaluation = evaluation.summary(leader, objective.frequencies)
         if config.timing_weight > 0:
             front = update_front(front, evaluation, unit)
             best_evaluation = {**(best_evaluation or {}), "front": front}
@@ -373,6 +416,7 @@ def export_parameters(store: RunStore, name: str, path: str | Path) -> Path:
         f"(fitness {record.best_fitness:.6g}); robot {config.robot}"
         f"{'' if config.tail else ' without tail'}, space {config.space}, "
         f"{config.frequency:g} Hz, EMG wave {config.emg_wave_speed:g} BL/cycle"
+        + (f"; scored at {config.frequencies} Hz" if config.frequencies else "")
     )
     return write_parameters(
         params,

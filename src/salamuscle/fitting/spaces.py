@@ -35,6 +35,7 @@ from salamuscle import reference
 from salamuscle.base import tomlfile
 from salamuscle.base.errors import InputError
 from salamuscle.model import morphology
+from salamuscle.model.cpg import DriveMapping
 from salamuscle.model.morphology import Robot
 from salamuscle.model.parameters import TISSUE_DAMPING_MAX, TISSUE_STIFFNESS_MAX, MuscleParameters
 from salamuscle.model.tendon import TENDON_RATIO_MAX, TENDON_RATIO_MIN
@@ -62,10 +63,14 @@ CPG_RANGES = {
     "feedback_lead": (0.0, 0.3),  # s: up to a 62 degree lead at 1 Hz
     "emg_wave_speed": (0.7, 2.0),  # BL per cycle
 }
+# The drive mapping's burst law (`salamuscle.model.cpg.DriveMapping`), which a space file
+# may open: a CPG file's [mapping] keys. Its frequency law is not among them: the drive is
+# not measured, so a law and its drives are one choice (docs/fitting.md).
+CPG_MAPPING_KEYS = ("amplitude_slope", "amplitude_offset")
 # What a space file's [cpg] table may open besides: the chain's coupling weights (1/s;
-# Ijspeert et al. 2007 use 10). The drive and its mapping are not among them: a fit at
-# one frequency cannot tell a drive's frequency from its target's (docs/fitting.md).
-CPG_KEYS = (*CPG_RANGES, "body_coupling", "contralateral_coupling")
+# Ijspeert et al. 2007 use 10), the drive (inside the mapping's range; each set then beats
+# at its drive's frequency and is scored there) and the burst law.
+CPG_KEYS = (*CPG_RANGES, "body_coupling", "contralateral_coupling", "drive", *CPG_MAPPING_KEYS)
 # The keys whose range may be one pair per joint (the CPG file's per-joint gains).
 CPG_PER_JOINT = ("feedback_phase", "feedback_amplitude", "feedback_lead")
 
@@ -105,7 +110,7 @@ class ParameterSpace:
     ``per-joint``: ``f_max``, ``l_opt``, ``r`` are (low, high) arrays of shape (n_joints,).
     ``profile``: ``l_opt`` per joint as above; ``f_max`` and ``r`` are (low, high) scalars of
     the profile maxima, scaled joint by joint by ``f_max_profile`` and ``r_profile``
-    (n_joints,). Units: N, m, m; the time lag (s) always spans [0, 1/frequency). With
+    (n_joints,). Units: N, m, m; the time lag (s) spans a period (`to_physical`). With
     ranges for `EXTENSIONS` (``tissue_stiffness`` and ``tissue_damping``, N*m/rad and
     N*m*s/rad, both or neither; ``tendon_ratio``; ``fast_fraction``): per joint, or in a
     profile space one scalar pair, scaled by ``f_max_profile`` where the extension says so.
@@ -179,6 +184,13 @@ class ParameterSpace:
                     f"space {self.name!r}: the CPG's {key} must stay at or above 0 1/s, "
                     f"got {low.tolist()!r}."
                 )
+            mapping = DriveMapping()
+            if key == "drive" and not mapping.low <= low <= high <= mapping.high:
+                raise InputError(
+                    f"space {self.name!r}: the CPG's drive range must lie inside the drive "
+                    f"mapping's [{mapping.low:g}, {mapping.high:g}] (a drive outside stops "
+                    f"the oscillators), got {float(low):g} to {float(high):g}."
+                )
         if self.kind == "profile" and (self.f_max_profile is None or self.r_profile is None):
             raise InputError(f"space {self.name!r}: a profile space needs both profiles.")
 
@@ -227,6 +239,22 @@ class ParameterSpace:
         return len(self.names)
 
     @property
+    def beat_range(self) -> tuple[float, float]:
+        """The lowest and highest intrinsic frequency (Hz) a set of the space swims at: the
+        space's frequency, or, where the CPG's drive is open, those of its range's ends
+        (`salamuscle.model.cpg.DriveMapping`'s frequency law)."""
+        if not self.opens_drive:
+            return self.frequency, self.frequency
+        mapping = DriveMapping()
+        low, high = (float(mapping.frequency(d)) for d in self.cpg["drive"])
+        return low, high
+
+    @property
+    def opens_drive(self) -> bool:
+        """Whether each set's CPG beats at a drive of its own (the space opens the drive)."""
+        return self.cpg is not None and "drive" in self.cpg
+
+    @property
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Lower and upper physical bound of every dimension (D,)."""
         n = self.n_joints
@@ -245,12 +273,14 @@ class ParameterSpace:
             high = np.concatenate([arr(self.l_opt[1]), [float(p[1]) for p in scalars]])
         cpg = list((self.cpg or {}).values())
         low = np.concatenate([low, *(np.ravel(p[0]) for p in cpg), [0.0]])
-        high = np.concatenate([high, *(np.ravel(p[1]) for p in cpg), [1.0 / self.frequency]])
+        high = np.concatenate([high, *(np.ravel(p[1]) for p in cpg), [1.0 / self.beat_range[0]]])
         return low, high
 
     def to_physical(self, unit: np.ndarray) -> np.ndarray:
         """Unit-box points (P, D) to physical values (P, D); the time lag wraps into
-        [0, 1/f), so the unit box's upper face is the same as its lower."""
+        [0, 1/f), so the unit box's upper face is the same as its lower. Where the drive is
+        open (`opens_drive`), f is each set's own frequency: the lag's unit coordinate is the
+        fraction of that set's period, so every set can take any phase."""
         unit = np.atleast_2d(np.asarray(unit, dtype=float))
         if unit.shape[-1] != self.dimension:
             raise InputError(
@@ -261,7 +291,11 @@ class ParameterSpace:
             raise InputError("unit-box points must lie in [0, 1].")
         low, high = self.bounds
         phys = low + unit * (high - low)
-        phys[:, -1] = np.mod(phys[:, -1], 1.0 / self.frequency)
+        if self.opens_drive:
+            drive = phys[:, self.names.index("cpg_drive")]
+            phys[:, -1] = np.mod(unit[:, -1], 1.0) / DriveMapping().frequency(drive)
+        else:
+            phys[:, -1] = np.mod(phys[:, -1], 1.0 / self.frequency)
         return phys
 
     def decode(self, unit: np.ndarray) -> MuscleParameters:
@@ -285,9 +319,50 @@ class ParameterSpace:
             extensions["tendon_ratio"] = np.where(ratio < TENDON_RATIO_MIN, 0.0, ratio)
         return MuscleParameters(f_max, l_opt, r, phys[:, -1], **extensions)
 
+    def encode(self, params: MuscleParameters) -> np.ndarray:
+        """The unit-box points (P, D) of the sets ``params`` (the inverse of `decode`), for a
+        per-joint space; the CPG's dimensions at their ranges' centres. A value outside its
+        range is refused, naming it; a parameter the space holds fixed (low = high) encodes
+        as 0."""
+        if self.kind != "per-joint":
+            raise InputError(
+                f"space {self.name!r} is a profile space: a set encodes into a per-joint "
+                "space only (its F_max and r are not a profile's)."
+            )
+        if params.n_joints != self.n_joints:
+            raise InputError(
+                f"the set has {params.n_joints} joints, space {self.name!r} {self.n_joints}."
+            )
+        parts = [params.f_max, params.l_opt, params.r]
+        for ext, _ in self.extensions:
+            value = getattr(params, ext.key)
+            if value is None:
+                raise InputError(f"space {self.name!r} opens {ext.key}, which the set has not.")
+            parts.append(value)
+        centre = np.full((params.n_sets, len(self._cpg_names())), np.nan)
+        phys = np.concatenate([*parts, centre, params.time_lag[:, None]], axis=1)
+        low, high = self.bounds
+        width = high - low
+        unit = np.where(width > 0, (phys - low) / np.where(width > 0, width, 1.0), 0.0)
+        k = len(self._cpg_names())
+        unit[:, unit.shape[1] - 1 - k : -1] = 0.5
+        if self.opens_drive:  # a share of the centre drive's period
+            drive = 0.5 * sum(self.cpg["drive"])
+            unit[:, -1] = np.mod(params.time_lag * DriveMapping().frequency(drive), 1.0)
+        tolerance = 1e-9
+        outside = (unit < -tolerance) | (unit > 1 + tolerance)
+        if outside.any():
+            i, d = np.argwhere(outside)[0]
+            raise InputError(
+                f"the set's {self.names[d]} = {phys[i, d]:.6g} lies outside space "
+                f"{self.name!r}'s range [{low[d]:.6g}, {high[d]:.6g}]."
+            )
+        return np.clip(unit, 0.0, 1.0)
+
     def cpg_tables(self, unit: np.ndarray) -> list[dict] | None:
-        """Each unit-box point's CPG (P,) as the table of a CPG file (`salamuscle.io.cpg_file`),
-        None for a space that does not drive its sets with one."""
+        """Each unit-box point's CPG (P,) as the table of a CPG file (`salamuscle.io.cpg_file`;
+        the burst law's keys in its ``mapping`` table), None for a space that does not
+        drive its sets with one."""
         if self.cpg is None:
             return None
         phys = self.to_physical(unit)
@@ -299,10 +374,42 @@ class ParameterSpace:
             for key, (low, _) in self.cpg.items():
                 size = np.size(low)
                 part = row[at : at + size]
-                table[key] = float(part[0]) if np.ndim(low) == 0 else part.tolist()
+                value = float(part[0]) if np.ndim(low) == 0 else part.tolist()
+                if key in CPG_MAPPING_KEYS:
+                    table.setdefault("mapping", {})[key] = value
+                else:
+                    table[key] = value
                 at += size
             tables.append(table)
         return tables
+
+
+def carried_parameters(params: MuscleParameters, source: Robot, robot: Robot) -> MuscleParameters:
+    """The sets ``params`` of robot ``source`` carried along the body to ``robot``, by the
+    rules the spaces' ranges scale by: each per-joint value interpolated at ``robot``'s
+    joint positions (BL; held beyond the end joints), l_opt then scaled by the segment
+    length (d_j over the source's at that position), r by the body length; F_max, the
+    tissue, the tendon ratio, the fast-fibre share and the time lag as they are."""
+    if params.n_joints != source.n_joints:
+        raise InputError(
+            f"the set has {params.n_joints} joints, its robot {source.name!r} {source.n_joints}."
+        )
+    here, there = source.joint_positions_bl, robot.joint_positions_bl
+
+    def carry(values):
+        return None if values is None else np.array([np.interp(there, here, v) for v in values])
+
+    segment = np.interp(there, here, source.segment_lengths[: source.n_joints])
+    return MuscleParameters(
+        carry(params.f_max),
+        carry(params.l_opt) * robot.segment_lengths[: robot.n_joints] / segment,
+        carry(params.r) * robot.reference_length / source.reference_length,
+        params.time_lag.copy(),
+        carry(params.tissue_stiffness),
+        carry(params.tissue_damping),
+        carry(params.tendon_ratio),
+        carry(params.fast_fraction),
+    )
 
 
 def _profile_at(robot: Robot, profile: np.ndarray) -> np.ndarray:

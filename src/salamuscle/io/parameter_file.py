@@ -221,10 +221,18 @@ def write_parameters(
         speed = check_emg_wave_speed(emg_wave_speed)
         lines.append(f"emg_wave_speed = {speed:.17g}  # BL per cycle, the fit's EMG")
     if cpg is not None:
+
+        def entries(table: dict) -> list[str]:
+            return [
+                f"{key} = {row(value) if isinstance(value, list) else f'{float(value):.17g}'}"
+                for key, value in table.items()
+                if not isinstance(value, dict)
+            ]
+
         lines += ["", "[cpg]  # the CPG the set was fitted with (a CPG file's keys)"]
-        lines += [
-            f"{key} = {row(value) if isinstance(value, list) else f'{float(value):.17g}'}"
-            for key, value in cpg.items()
-        ]
+        lines += entries(cpg)
+        if "mapping" in cpg:
+            lines += ["", "[cpg.mapping]  # its drive's laws, where the fit opened them"]
+            lines += entries(cpg["mapping"])
     path.write_text("\n".join(lines) + "\n", encoding="utf-8")
     return path

@@ -67,6 +67,11 @@ def fit_section(
         # With a timing term the fitness is 1/(error + weight x distance): the store keeps
         # the error itself.
         searched = evaluation.get("error") or 1.0 / record.best_fitness
+        at_hz = evaluation.get("error_at_hz")
+        if at_hz:  # scored at several frequencies: the report swims the run's frequency
+            each = ", ".join(f"{e:.4g} at {f} Hz" for f, e in at_hz.items())
+            notes.append(f"The search scored the mean of the errors at each frequency: {each}.")
+            searched = at_hz.get(f"{config['frequency']:g}", searched)
         notes.append(
             f"Error of the best set: {searched:.4g} in the search, {resimulated_error:.4g} "
             "at the default step."

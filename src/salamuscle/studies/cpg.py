@@ -79,7 +79,7 @@ def _cpg(
     )
 
 
-def _gait(traj, frequency: float, transient: float) -> dict:
+def gait(traj, frequency: float, transient: float) -> dict:
     """A swim's gait over its window at ``frequency`` (Hz)."""
     result = analysis.analyse(
         traj, target=thesis_target(), transient=transient, frequency=frequency
@@ -109,18 +109,18 @@ def frequency_sweep(plan: CPGPlan, progress=lambda text: None) -> dict:
         row = {"frequency_hz": f, "open_loop": None}
         if lag < 1.0 / f:
             emg = ReconstructedEMG.for_robot(robot, frequency=f)
-            row["open_loop"] = _gait(simulate(robot, params, emg, plan.duration), f, plan.transient)
+            row["open_loop"] = gait(simulate(robot, params, emg, plan.duration), f, plan.transient)
         traj = simulate(robot, params, _cpg(robot, f), plan.duration)
-        row["cpg"] = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
+        row["cpg"] = gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
         rows.append(row)
     return {
         "rows": rows,
-        "cpg_fit": _speed_fit([r["cpg"] for r in rows]),
-        "open_loop_fit": _speed_fit([r["open_loop"] for r in rows if r["open_loop"]]),
+        "cpg_fit": speed_fit([r["cpg"] for r in rows]),
+        "open_loop_fit": speed_fit([r["open_loop"] for r in rows if r["open_loop"]]),
     }
 
 
-def _speed_fit(gaits: list[dict]) -> dict:
+def speed_fit(gaits: list[dict]) -> dict:
     """Speed against frequency, least squares: slope (BL per cycle), intercept (BL/s), r^2;
     and how much stride, wavelength and tail-tip amplitude vary ((max - min) / mean)."""
     if len(gaits) < 2:
@@ -207,8 +207,8 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
         for lead in plan.leads:
             progress(f"feedback {gain:g} rad/s, lead {lead:g} s")
             traj = simulate(robot, params, _cpg(robot, 1.0, gain, lead=lead), plan.duration)
-            gait = _timed_gait(traj, plan, positions, reference)
-            leads.append(gait | {"gain_rad_s": gain, "lead_s": lead})
+            timed = _timed_gait(traj, plan, positions, reference)
+            leads.append(timed | {"gain_rad_s": gain, "lead_s": lead})
     progress("the pushes")
     return {
         "steady": steady,
@@ -226,10 +226,10 @@ def feedback_study(plan: CPGPlan, progress=lambda text: None) -> dict:
 def _timed_gait(traj, plan: CPGPlan, positions, reference) -> dict:
     """A CPG swim's gait at the frequency it beat at, with its timing distance (cycles) from
     ``reference`` (`salamuscle.fitting.timing_objective`)."""
-    gait = _gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
-    onsets = np.array([gait["onset_after_longest_cycles"]])
-    gait["timing_distance_cycles"] = float(timing_distance(onsets, positions, reference)[0])
-    return gait
+    timed = gait(traj, float(traj.oscillator_frequency[0]), plan.transient)
+    onsets = np.array([timed["onset_after_longest_cycles"]])
+    timed["timing_distance_cycles"] = float(timing_distance(onsets, positions, reference)[0])
+    return timed
 
 
 def push_recovery(plan: CPGPlan, robot, params) -> dict:
