@@ -410,8 +410,8 @@ class CMAES:
     """pycma's `CMAEvolutionStrategy` over [0, 1]^dimension, minimising.
 
     Starts at ``x0`` (a point of the box; default its centre) with step size `sigma0` (in box
-    widths), popsize = population and
-    pycma's own bound handling (`BoundTransform`) for bounds [0, 1]; the points handed out are
+    widths), popsize = population and pycma's own bound handling (`BoundTransform`) for
+    bounds [0, 1]; the points handed out are
     additionally clipped to [0, 1] (pycma is told the points it proposed). Non-finite costs are
     told to pycma as a finite penalty (the worst finite cost of the batch plus 1 + |worst|, or
     1e30 if none is finite) while `best_x` / `best_cost` track the real values.

@@ -184,7 +184,7 @@ class ParameterSpace:
                     f"space {self.name!r}: the CPG's {key} must stay at or above 0 1/s, "
                     f"got {low.tolist()!r}."
                 )
-            mapping = DriveMapping()
+            mapping = DriveMapping()  # the sets' own: a space opens only its burst law
             if key == "drive" and not mapping.low <= low <= high <= mapping.high:
                 raise InputError(
                     f"space {self.name!r}: the CPG's drive range must lie inside the drive "
@@ -339,12 +339,12 @@ class ParameterSpace:
             if value is None:
                 raise InputError(f"space {self.name!r} opens {ext.key}, which the set has not.")
             parts.append(value)
-        centre = np.full((params.n_sets, len(self._cpg_names())), np.nan)
-        phys = np.concatenate([*parts, centre, params.time_lag[:, None]], axis=1)
+        k = len(self._cpg_names())
+        cpg = np.full((params.n_sets, k), np.nan)  # a set has no CPG: its centre, below
+        phys = np.concatenate([*parts, cpg, params.time_lag[:, None]], axis=1)
         low, high = self.bounds
         width = high - low
         unit = np.where(width > 0, (phys - low) / np.where(width > 0, width, 1.0), 0.0)
-        k = len(self._cpg_names())
         unit[:, unit.shape[1] - 1 - k : -1] = 0.5
         if self.opens_drive:  # a share of the centre drive's period
             drive = 0.5 * sum(self.cpg["drive"])
