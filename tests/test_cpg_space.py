@@ -236,6 +236,9 @@ def test_a_fit_at_several_frequencies_exports_its_burst_law_and_swims_its_error(
     assert set(fitted_cpg(done.exported)["mapping"]) == {"amplitude_slope", "amplitude_offset"}
     # the report swims the run's frequency and sets it against that frequency's error
     store = tmp_path / "runs.sqlite"
+    shown = cli("runs", "show", "multi", "--store", store)
+    each = f"{stored['1']:.4g} at 1 Hz, {stored['1.4']:.4g} at 1.4 Hz"
+    assert f"error of the best set at each scored frequency: {each}" in shown.stdout
     report = cli("report", "multi", "--store", store, "--out", tmp_path / "rep", "--no-animation")
     assert report.returncode == 0, report.stdout + report.stderr
     page = (tmp_path / "rep" / "multi" / "report.html").read_text()

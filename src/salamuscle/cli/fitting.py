@@ -376,6 +376,10 @@ def runs_show(name: str, store: StoreOption = STORE) -> None:
             f"time lag {p['time_lag']:.4g} s; {history.wall_s.sum():.0f} s of computing so far"
         )
         _print_limits(r.best_evaluation)
+        at_hz = (r.best_evaluation or {}).get("error_at_hz")
+        if at_hz:
+            each = ", ".join(f"{e:.4g} at {f} Hz" for f, e in at_hz.items())
+            console.print(f"error of the best set at each scored frequency: {each}")
         _print_front(r.best_evaluation)
 
 
