@@ -1,5 +1,5 @@
 """One fitting run end to end, as `salamuscle fit` runs it with its defaults (CMA-ES,
-48 sets x 300 iterations at the swim's own step) or, with ``--thesis``, the thesis'
+32 sets x 450 iterations at the swim's own step) or, with ``--thesis``, the thesis'
 protocol (PSO, 200 particles x 200 iterations): 10 s of swimming each, salamander robot
 with its tail, Full space, 1 Hz, into a throw-away store.
 

@@ -5,13 +5,13 @@ are the swim's own protocol (`salamuscle.analysis.DEFAULT_DURATION` and
 `DEFAULT_TRANSIENT`): a fit scores its particles as a swim scores its set. A light module
 (no numerical imports)."""
 
-# The search `salamuscle fit` runs unless told: CMA-ES with 48 sets per iteration for 300
-# iterations reaches the thesis' best error (0.127) in about 30 s on the 2-core machine and
-# ends near 0.118, where the thesis' PSO 200 x 200 takes minutes (docs/fitting.md, "The
-# default search").
+# The search `salamuscle fit` runs unless told: CMA-ES with 32 sets per iteration (two
+# SIMD blocks of 16, one per core of the 2-core machine) for 450 iterations reaches the
+# thesis' best error (0.127) in 17-33 s for every seed of five and ends near 0.118-0.122,
+# where the thesis' PSO 200 x 200 takes minutes (docs/fitting.md, "The default search").
 OPTIMIZER = "cmaes"
-POPULATION = 48  # sets per iteration
-ITERATIONS = 300
+POPULATION = 32  # sets per iteration
+ITERATIONS = 450
 # The thesis' own protocol (thesis 4.3-4.4), kept for campaigns that reproduce it.
 THESIS_OPTIMIZER = "pso"
 THESIS_POPULATION = 200
