@@ -89,17 +89,15 @@ def test_a_fit_on_the_open_cpg_exports_it_and_swims_its_own_error(tmp_path):
     assert done.metrics["error"] == pytest.approx(done.fitted_error, rel=1e-9)
 
 
-DRIVE_SPACE = """
-kind = "profile"
-f_max = [10.0, 60.0]
-l_opt = [0.08, 0.12]
-r = [0.01, 0.05]
-
-[cpg]
+# The same muscles, the CPG's drive and burst law open instead.
+DRIVE_SPACE = (
+    SPACE.split("[cpg]")[0]
+    + """[cpg]
 drive = [2.0, 8.0]
 amplitude_slope = [0.0, 0.1]
 amplitude_offset = [0.3, 0.9]
 """
+)
 
 
 def test_a_space_opens_the_drive_and_its_burst_law(tmp_path):
