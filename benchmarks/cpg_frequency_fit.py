@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -61,13 +60,8 @@ def swum_across(config: FitConfig, best_unit: np.ndarray) -> list[dict]:
         integrator=objective.integrator,
         frequencies=SWUM,
     )
-    unit = np.asarray(best_unit, dtype=float)[None]
-    evaluation = across.evaluate(unit)
-    params, tables = space.decode(unit), space.cpg_tables(unit)
-    lag = params.time_lag * space.frequency / np.array(SWUM)
-    tiled = params.select(np.zeros(len(SWUM), dtype=int))
-    lagged = replace(tiled, time_lag=lag)
-    traj = across.simulate(lagged, tables * len(SWUM), np.array(SWUM), record_muscles=True)
+    traj = across.swim_points(np.asarray(best_unit, dtype=float)[None], record_muscles=True)
+    evaluation = across.score(traj)
     rows = []
     for k in range(len(SWUM)):
         one = traj.select(k)

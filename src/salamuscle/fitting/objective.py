@@ -206,18 +206,22 @@ class Objective:
         return simulate(self.robot, params, drive, self.duration, **settings)
 
     def evaluate(self, unit: np.ndarray) -> Evaluation:
-        """Score the unit-box points (P, D) in one engine call (at K `frequencies`, K P sets
-        in it, frequency by frequency)."""
+        """Score the unit-box points (P, D) in one engine call."""
+        return self.score(self.swim_points(unit))
+
+    def swim_points(self, unit: np.ndarray, **options):
+        """The trajectory of the unit-box points (P, D) that `evaluate` scores: one set each,
+        or at K `frequencies` K P sets, frequency by frequency (options pass to
+        `simulate`, e.g. ``record_muscles``)."""
         params, tables = self.space.decode(unit), self.space.cpg_tables(unit)
         if not self.frequencies:
-            return self.score(self.simulate(params, tables))
+            return self.simulate(params, tables, **options)
         every = np.tile(np.arange(params.n_sets), len(self.frequencies))
         at = np.repeat(self.frequencies, params.n_sets)
         # the lag keeps its phase, the share of a period it spans at the space's frequency
         lag = params.time_lag[every] * self.frequency / at
         tiled = replace(params.select(every), time_lag=lag)
-        traj = self.simulate(tiled, [tables[i] for i in every], at)
-        return self.score(traj)
+        return self.simulate(tiled, [tables[i] for i in every], at, **options)
 
     def score(self, traj) -> Evaluation:
         """The evaluation of a simulated batch: of its sets, or, scored at K `frequencies`,
