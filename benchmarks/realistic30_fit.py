@@ -10,8 +10,12 @@ The same fit as
 Run it as
 
     python benchmarks/realistic30_fit.py [--population 100] [--iterations 200] [--seed 1]
-        [--space full] [--dt S] [--integrator bdf2] [--name NAME]
-        [--store /tmp/realistic30/runs.sqlite] [--max-minutes M]
+        [--space full] [--dt S] [--integrator bdf2] [--start SET] [--sigma0 S]
+        [--emg-wave-speed 1.0] [--name NAME] [--store /tmp/realistic30/runs.sqlite]
+        [--max-minutes M]
+
+``--emg-wave-speed 0.7 --start fitted --sigma0 0.1 --population 32 --iterations 4000
+--max-minutes 10`` made the shipped set ``fitted-realistic-30`` (docs/fitting.md).
 
 ``--max-minutes M`` stops the run after the iteration that passes M minutes (the issue's
 budget is 10); a run stopped or killed resumes where it stopped when the same command is
@@ -26,6 +30,7 @@ step: how far the search step's error is from the converged one.
 """
 
 import argparse
+import dataclasses
 import tempfile
 import time
 from pathlib import Path
@@ -35,7 +40,7 @@ import numpy as np
 from salamuscle import analysis
 from salamuscle.fitting.run import FitConfig, best_parameters, run_fit
 from salamuscle.fitting.store import RunStore
-from salamuscle.swim import prepare_swim, simulate_swim
+from salamuscle.swim import simulate_swim
 
 NAME = "realistic30-cmaes"
 
@@ -63,6 +68,9 @@ def main() -> None:
         "--start", default=None, help="start at this set (`fit --start`: e.g. fitted, carried)"
     )
     parser.add_argument("--sigma0", type=float, default=None, help="CMA-ES's initial step")
+    parser.add_argument(
+        "--emg-wave-speed", type=float, default=1.0, help="the reconstructed EMG's, BL/cycle"
+    )
     parser.add_argument("--name", default=NAME, help="the run's name in the store")
     parser.add_argument("--store", type=Path, default=Path("/tmp/realistic30/runs.sqlite"))
     parser.add_argument(
@@ -82,6 +90,7 @@ def main() -> None:
         dt=args.dt,
         integrator=args.integrator,
         start=args.start,
+        emg_wave_speed=args.emg_wave_speed,
         optimizer_options={} if args.sigma0 is None else {"sigma0": args.sigma0},
     )
     args.store.parent.mkdir(parents=True, exist_ok=True)
@@ -143,16 +152,9 @@ def main() -> None:
     print("target amplitudes (rad): " + " ".join(f"{a:.3f}" for a in amplitudes))
     # `salamuscle swim` integrates with BDF2; at finer steps it shows how far the search
     # step's error is from the converged one.
+    base = config.swim_setup(record.best_unit)
     for dt in (config.dt / 2, config.dt / 4, config.dt / 8):
-        setup = prepare_swim(
-            objective.robot,
-            params,
-            config.frequency,
-            config.duration,
-            dt,
-            transient=config.transient,
-            animation=False,
-        )
+        setup = dataclasses.replace(base, dt=dt)
         _, swum, _ = simulate_swim(setup)
         print(
             f"swum (salamuscle.swim, BDF2) at {dt * 1e3:g} ms: error {swum.error:.4f}, "

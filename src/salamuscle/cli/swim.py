@@ -45,7 +45,8 @@ def swim(
         typer.Option(
             help="Muscle parameters: a TOML file (f_max, l_opt, r, time_lag) or a named "
             "set, fitted, fitted-robot (fitted with the robot's motors: swim it with "
-            "--motor-armature 0.005) or robot-test (the thesis' 30 N, 0.090 m, 0.095 m); default: "
+            "--motor-armature 0.005), fitted-realistic-30 (for --robot realistic-30) or "
+            "robot-test (the thesis' 30 N, 0.090 m, 0.095 m); default: "
             "fitted for the salamander with its tail at 1 Hz, robot-test elsewhere."
         ),
     ] = None,

@@ -17,7 +17,9 @@
 ship with the package (`NAMED_SETS`): ``fitted``, a fit of the salamander robot with its
 tail to the thesis' target at 1 Hz (docs/fitting.md says how it was made and how to make
 it again), ``fitted-robot``, the same fit with the robot's motors' armature in the engine
-(docs/robot.md), and ``robot-test``, the thesis' robot-test muscles (chapter 5).
+(docs/robot.md), ``fitted-realistic-30``, a fit of the realistic-30 robot with its tail
+(driven by an EMG at the bending wave's speed, 0.7 BL per cycle; docs/fitting.md), and
+``robot-test``, the thesis' robot-test muscles (chapter 5).
 """
 
 from __future__ import annotations
@@ -100,6 +102,16 @@ NAMED_SETS = {
             tail=True,
             frequency=1.0,
             file="fitted_robot_salamander_1hz.toml",
+        ),
+        NamedSet(
+            "fitted-realistic-30",
+            "CMA-ES fit (32 x 540, 10 minutes) of the realistic-30 robot with its tail to "
+            "thesis table 2.1 carried to its joints at 1 Hz, its EMG travelling 0.7 BL per "
+            "cycle, searched at its own step",
+            robot="realistic-30",
+            tail=True,
+            frequency=1.0,
+            file="fitted_realistic_30_1hz.toml",
         ),
         NamedSet(
             "robot-test",
