@@ -1,6 +1,7 @@
 """The libm-free elementary functions against numpy's (libm's) values."""
 
 import numpy as np
+import pytest
 from numba import njit
 
 from salamuscle.base.vecmath import (
@@ -9,6 +10,7 @@ from salamuscle.base.vecmath import (
     power_unit,
     sin_cos,
     sin_cos_any,
+    sin_half_turn,
 )
 
 
@@ -50,6 +52,20 @@ def test_sin_and_cos_match_libm():
     # Reduced to [-pi, pi) first: the absolute error grows with |x| as the reduction's.
     assert np.max(np.abs(s - np.sin(anywhere))) < 2e-15 + 4e-16 * 1e4
     assert np.max(np.abs(c - np.cos(anywhere))) < 2e-15 + 4e-16 * 1e4
+
+
+@njit(cache=True)
+def _sin_half_turn(x):
+    out = np.empty(x.size)
+    for i in range(x.size):
+        out[i] = sin_half_turn(x[i])
+    return out
+
+
+def test_the_bursts_sine_matches_libm_on_its_half_turn():
+    x = np.linspace(0.0, np.pi, 400_001)
+    assert np.max(np.abs(_sin_half_turn(x) - np.sin(x))) < 5e-16
+    assert _sin_half_turn(np.array([0.0]))[0] == pytest.approx(0.0, abs=1e-16)
 
 
 @njit(cache=True)

@@ -48,7 +48,7 @@ SHIFTER_BITS = int(np.float64(SHIFTER).view(np.int64))
 # tuples that numba folds into constants.
 _E = tuple(1.0 / math.factorial(k) for k in range(14))
 _S = tuple((-1.0) ** k / math.factorial(2 * k + 1) for k in range(11))
-_C = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(11))
+_C = tuple((-1.0) ** k / math.factorial(2 * k) for k in range(12))
 
 
 @intrinsic
@@ -128,6 +128,27 @@ def sin_cos(x):
         + (_C[9] + _C[10] * z) * z8
     )
     return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def sin_half_turn(x):
+    """sin x for 0 <= x <= pi, to 5e-16 (the stimulation's half-sine bursts).
+
+    cos(x - pi/2) by its Taylor series to u^22 (|u| <= pi/2: the remainder is below 2e-17):
+    one series, where `sin_cos` needs two and the double-angle formulas.
+    """
+    u = x - 0.5 * math.pi
+    z = u * u
+    z2 = z * z
+    z4 = z2 * z2
+    z8 = z4 * z4
+    # Estrin's scheme from z^1 on; the last step as Horner's, whose sum rounds once.
+    rest = (
+        ((_C[1] + _C[2] * z) + (_C[3] + _C[4] * z) * z2)
+        + ((_C[5] + _C[6] * z) + (_C[7] + _C[8] * z) * z2) * z4
+        + ((_C[9] + _C[10] * z) + _C[11] * z2) * z8
+    )
+    return 1.0 + z * rest
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")

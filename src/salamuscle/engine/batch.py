@@ -64,6 +64,8 @@ from salamuscle.engine.lanes import (
     FIBRE_V,
     FIBRE_V_EV,
     FORCE,
+    L_BASE_VX,
+    L_BASE_VY,
     L_BETA,
     L_COMBINE,
     L_FINITE,
@@ -595,12 +597,18 @@ def _watch(arena, lane, joints, nj, dt):
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
 def _points(links, arena, lane):
     """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
-    every joint and the tail tip in slot START: the links' headings come from composing
-    the joint rotations (`W_COS`, `W_SIN`), which must be those of slot START."""
+    every joint and the tail tip in slot START, and the head's velocity in the world frame
+    (`L_BASE_VX`, `L_BASE_VY`): the links' headings come from composing the joint rotations
+    (`W_COS`, `W_SIN`), which must be those of slot START."""
     for b in range(LANES):
         s, c = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
         lane[lane_at(L_HEAD_COS) + b] = c
         lane[lane_at(L_HEAD_SIN) + b] = s
+        # Here, over the lanes, the sine vectorises; in `_record`'s loop over particles not.
+        vx = arena[at(0, VB + 3 * START + 1) + b]
+        vy = arena[at(0, VB + 3 * START + 2) + b]
+        lane[lane_at(L_BASE_VX) + b] = c * vx - s * vy
+        lane[lane_at(L_BASE_VY) + b] = s * vx + c * vy
         arena[at(0, POINT_X) + b] = arena[at(0, BASE + 3 * START) + b]
         arena[at(0, POINT_Y) + b] = arena[at(0, BASE + 3 * START + 1) + b]
     for i in range(links.shape[0]):
@@ -646,11 +654,8 @@ def _record(p0, n_particles, rec, links, arena, lane, outputs, types):
         for i in range(nj + 2):
             out_points[p, rec, i, 0] = arena[at(i, POINT_X) + b]
             out_points[p, rec, i, 1] = arena[at(i, POINT_Y) + b]
-        s0, c0 = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
-        vx = arena[at(0, VB + 3 * START + 1) + b]
-        vy = arena[at(0, VB + 3 * START + 2) + b]
-        out_base_vel[p, rec, 0] = c0 * vx - s0 * vy
-        out_base_vel[p, rec, 1] = s0 * vx + c0 * vy
+        out_base_vel[p, rec, 0] = lane[lane_at(L_BASE_VX) + b]
+        out_base_vel[p, rec, 1] = lane[lane_at(L_BASE_VY) + b]
         out_base_vel[p, rec, 2] = arena[at(0, VB + 3 * START) + b]
         for r_ in range(3):
             out_base[p, rec, r_] = arena[at(0, BASE + 3 * START + r_) + b]

@@ -104,7 +104,8 @@ L_SMOOTH, L_WAS_SMOOTH, L_COMBINE, L_FINITE = range(6, 10)
 # Whether a joint rate zigzagged in this step, and the current and the longest run of
 # consecutive steps in which one did.
 L_ZIGGED, L_ZIG_RUN, L_ZIG_LONGEST = 10, 11, 12
-LANE_ROWS = 13
+L_BASE_VX, L_BASE_VY = 13, 14  # a record's head velocity in the world frame (m/s)
+LANE_ROWS = 15
 
 
 @njit(inline="always")

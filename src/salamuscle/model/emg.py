@@ -50,8 +50,9 @@ def half_sine_burst_kernel(t, frequency, onset_cycles, duty, amplitude):
     """Stimulation at time t (s) of a muscle bursting once a cycle, from ``onset_cycles``."""
     phase = frequency * t - onset_cycles
     s = phase - np.floor(phase)
-    # libm-free sine (the engine calls this in loops over SIMD lanes); its argument is in [0, pi).
-    burst = amplitude * vecmath.sin_cos(math.pi * s / duty)[0]
+    # libm-free sine (the engine calls this in loops over SIMD lanes); its argument is in
+    # [0, pi) where the burst is on, and beyond it (a value then discarded) off.
+    burst = amplitude * vecmath.sin_half_turn(math.pi * s / duty)
     return burst if s < duty else 0.0
 
 
