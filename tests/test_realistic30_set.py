@@ -24,8 +24,8 @@ def test_the_30_segment_set_swims_under_the_goal_and_the_fit_scores_the_same(tmp
     step check and scores at most 0.15; the fit's objective scores the same set with the
     same error, to 1e-9. A fit started at the set swims a first swarm a 1e-12 step away
     from it, whose error is the set's to 1e-4: this set's error moves by 1e-5 relative
-    when its parameters move in their last bit (muscles past v_max switch their force off
-    at a kink), so no search reproduces it to more digits than that."""
+    when its parameters move in their last bit (most likely the kink where a muscle past
+    v_max drops its force), so no search reproduces it to more digits than that."""
     assert fitted_emg_wave_speed(NAME) == pytest.approx(0.7)
     swum = cli(
         "swim", "--robot", "realistic-30", "--params", NAME, "--no-animation",
