@@ -152,7 +152,7 @@ def main() -> None:
     print("target amplitudes (rad): " + " ".join(f"{a:.3f}" for a in amplitudes))
     # `salamuscle swim` integrates with BDF2; at finer steps it shows how far the search
     # step's error is from the converged one.
-    base = config.swim_setup(record.best_unit)
+    base = config.swim_setup(record.best_unit, built=(space, objective))
     for dt in (config.dt / 2, config.dt / 4, config.dt / 8):
         setup = dataclasses.replace(base, dt=dt)
         _, swum, _ = simulate_swim(setup)

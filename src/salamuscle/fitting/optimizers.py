@@ -411,10 +411,10 @@ class CMAES:
 
     Starts at ``x0`` (a point of the box; default its centre) with step size `sigma0` (in box
     widths), popsize = population and pycma's own bound handling (`BoundTransform`) for
-    bounds [0, 1]; the points handed out are
-    additionally clipped to [0, 1] (pycma is told the points it proposed). Non-finite costs are
-    told to pycma as a finite penalty (the worst finite cost of the batch plus 1 + |worst|, or
-    1e30 if none is finite) while `best_x` / `best_cost` track the real values.
+    bounds [0, 1]; the points handed out are additionally clipped to [0, 1] (pycma is told
+    the points it proposed). Non-finite costs are told to pycma as a finite penalty (the worst
+    finite cost of the batch plus 1 + |worst|, or 1e30 if none is finite) while `best_x` /
+    `best_cost` track the real values.
 
     Seeding: pycma's 'seed' option only seeds the *global* numpy RNG (and treats 0 as "seed from
     the clock"), so it is not used (set to NaN). Instead `seed` (any integer >= 0, 0 included)
