@@ -86,6 +86,37 @@ def test_momentum_conserved_and_centre_of_mass_moves_uniformly(flights):
     assert np.max(np.linalg.norm(com - predicted, axis=1)) < 1e-3 * travelled
 
 
+def test_each_set_starts_without_momentum_in_still_water():
+    # Without a head velocity each set's head starts so that its whole body, added mass
+    # included, has no momentum: one solve per distinct initial state, mapped back to
+    # every set that shares it (here sets 0, 2 and 4 share one state, 1 and 3 another).
+    rng = np.random.default_rng(5)
+    angles = rng.uniform(-0.4, 0.4, (3, 8))[[0, 1, 0, 1, 2]]
+    rates = rng.normal(0.0, 1.0, (3, 8))[[0, 1, 0, 1, 2]]
+    water = Water()
+    traj = simulate(
+        ROBOT,
+        MuscleParameters.uniform(ROBOT.n_joints, n_sets=5, f_max=0.0),
+        duration=0.01,
+        water=water,
+        initial_angles=angles,
+        initial_velocities=rates,
+        energy_model=None,
+    )
+    links = pack_links(ROBOT, water)
+    for p in range(5):
+        q = np.concatenate([traj.head_pose[p, 0], traj.joint_angles[p, 0]])
+        qd = np.concatenate([traj.head_velocity[p, 0], traj.joint_velocities[p, 0]])
+        _, linear, angular = energy_momentum(links, q, qd)
+        # The momentum the joints' motion alone would carry sets the scale.
+        _, own, own_angular = energy_momentum(links, q, np.concatenate([np.zeros(3), rates[p]]))
+        assert np.linalg.norm(linear) < 1e-12 * np.linalg.norm(own)
+        assert abs(angular) < 1e-12 * abs(own_angular)
+    head = traj.head_velocity[:, 0]
+    np.testing.assert_array_equal(head[0], head[2])
+    assert not np.allclose(head[0], head[1]) and not np.allclose(head[0], head[4])
+
+
 def test_straight_body_coasts_as_quadratic_drag_predicts():
     water = Water()
     u0 = 0.5
