@@ -151,11 +151,9 @@ def _run(arena, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outpu
     return k
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeats", type=int, default=2000)
-    args = parser.parse_args()
-    robot = morphology.preset("salamander")
+def swum_block(robot, n_rec: int = 1001) -> tuple:
+    """(arena, lane, fixed, k): one block of ``robot`` at its defaults swum for 3 s (step k),
+    with `_run`'s fixed arguments; its records hold ``n_rec`` records (a 10 s swim's)."""
     caught = engine_arguments(robot, BLOCK)
     links, joints, muscles, time_lag, wave_in, torque_in = caught[:6]
     onsets, duty, table, gains, q0, v0, a0, iset, fset = caught[6:15]
@@ -170,7 +168,7 @@ def main() -> None:
         fset[batch.F_TABLE_DT],
     )
     dt, w, v_rel = fset[batch.F_DT], fset[batch.F_W], fset[batch.F_V_REL]
-    na, nj, n_rec = muscles.shape[1], joints.shape[0], 1001  # a 10 s swim's records
+    na, nj = muscles.shape[1], joints.shape[0]
 
     def zeros(*shape):
         return np.zeros(shape) + 0.0  # touched: no page faults inside the timing
@@ -186,6 +184,14 @@ def main() -> None:
     angles = arena.reshape(-1, ROWS, BLOCK)[1 : nj + 1, THETA + START]
     if not (np.isfinite(angles).all() and np.abs(angles).max() < np.pi / 2):
         raise SystemExit("the block's joints are not swimming after 3 s: no figures")
+    return arena, lane, fixed, k
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--repeats", type=int, default=2000)
+    args = parser.parse_args()
+    arena, lane, fixed, k = swum_block(morphology.preset("salamander"))
     cost = {}
     for part, name in [(STEP, "step"), *enumerate(ALL)]:
         _run(arena.copy(), lane.copy(), *fixed, k, part, 10)

@@ -32,7 +32,7 @@ import numpy as np
 from numba import njit
 
 from salamuscle.base.vecmath import ERROR_MODEL, FASTMATH
-from salamuscle.engine import batch, dynamics
+from salamuscle.engine import dynamics
 from salamuscle.engine.dynamics import (
     LINK_COM,
     LINK_DRAG_N,
@@ -262,35 +262,10 @@ def _solves32(links, arena, n):
 def _swum_block():
     """(links, arena) of one block after 3 s of the default swim, its forces evaluated and
     linearised for the next step: the solve's inputs."""
-    robot = morphology.preset("salamander")
-    caught = engine_parts.engine_arguments(robot, BLOCK)
-    links, joints, muscles, time_lag, wave_in, torque_in = caught[:6]
-    onsets, duty, table, gains, q0, v0, a0, iset, fset = caught[6:15]
-    stimulation = (
-        iset[batch.I_STIM],
-        onsets,
-        duty,
-        fset[batch.F_FREQUENCY],
-        fset[batch.F_AMPLITUDE],
-        table,
-        fset[batch.F_TABLE_T0],
-        fset[batch.F_TABLE_DT],
-    )
-    dt, w, v_rel = fset[batch.F_DT], fset[batch.F_W], fset[batch.F_V_REL]
-    na, nj = muscles.shape[1], joints.shape[0]
-    records = [np.zeros((BLOCK, 2, 3)), np.zeros((BLOCK, 2, 3))]
-    records += [np.zeros((BLOCK, 2, nj)), np.zeros((BLOCK, 2, nj))]
-    records += [np.zeros((BLOCK, 2, links.shape[0] + 1, 2))]
-    records += [np.zeros((BLOCK, 0, na, 2)) for _ in range(5)]
-    records += [np.zeros((BLOCK, 2, nj)), np.zeros((BLOCK, 0, na, 2))]
-    arena, lane = engine_parts._block(
-        links, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0, w
-    )
-    fixed = (links, joints, gains, stimulation, dt, w, v_rel, na, tuple(records))
-    k = engine_parts._run(arena, lane, *fixed, 0, engine_parts.STEP, round(3.0 / dt))
+    arena, lane, fixed, k = engine_parts.swum_block(morphology.preset("salamander"), n_rec=2)
     for part in range(7):  # the next step's parts before the solve
         engine_parts._run(arena, lane, *fixed, k, part, 1)
-    return links, arena
+    return fixed[0], arena
 
 
 def main() -> None:
