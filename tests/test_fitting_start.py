@@ -114,6 +114,30 @@ def test_a_named_set_of_another_robot_starts_a_search_carried(tmp_path):
     np.testing.assert_allclose(params.l_opt, expected.l_opt, rtol=1e-12)
 
 
+def test_a_start_fitted_with_another_emg_wave_is_named(tmp_path):
+    """The start set's file says which EMG wave it was fitted with; a fit with another one
+    says so, and one with the same says nothing."""
+    from importlib import resources
+
+    shipped = resources.files("salamuscle.reference") / "data" / "fitted_salamander_1hz.toml"
+    text = shipped.read_text().replace("emg_wave_speed = 1 ", "emg_wave_speed = 0.8 ")
+    assert "emg_wave_speed = 0.8 " in text
+    start = tmp_path / "slow_wave.toml"
+    start.write_text(text)
+    runs = {}
+    for speed in ("1", "0.8"):
+        runs[speed] = cli(
+            "fit", "--start", start, "--emg-wave-speed", speed, "--population", "4",
+            "--iterations", "1", "--duration", "2", "--transient", "1",
+            "--store", tmp_path / "r.sqlite", "--name", f"emg{speed}",
+        )  # fmt: skip
+        assert runs[speed].returncode == 0, runs[speed].stdout + runs[speed].stderr
+    said = " ".join((runs["1"].stdout + runs["1"].stderr).split())
+    assert "was fitted with the EMG wave at 0.8 BL per cycle" in said
+    assert "--emg-wave-speed 0.8 keeps the set's" in said
+    assert "fitted with the EMG wave" not in runs["0.8"].stdout + runs["0.8"].stderr
+
+
 def test_bad_starts_are_refused_in_one_sentence(tmp_path):
     with pytest.raises(InputError, match="CMA-ES's initial mean"):
         FitConfig(optimizer="pso", start="fitted")

@@ -124,6 +124,21 @@ def _frequency_list(text: str | None) -> list[float]:
         ) from None
 
 
+def _warn_start_emg(start: str | None, emg_wave_speed: float) -> None:
+    """Say so where the start set was fitted with another EMG wave than this fit's: a start
+    is only where the search begins, and its error under this fit's EMG differs."""
+    from salamuscle.io.parameter_file import fitted_emg_wave_speed
+
+    fitted_with = None if start is None else fitted_emg_wave_speed(start)
+    if fitted_with is not None and fitted_with != emg_wave_speed:
+        console.print(
+            f"[bold yellow]warning:[/] {escape(start)} was fitted with the EMG wave at "
+            f"{fitted_with:g} BL per cycle; this fit's travels at {emg_wave_speed:g} "
+            f"(--emg-wave-speed {fitted_with:g} keeps the set's).",
+            highlight=False,
+        )
+
+
 @app.command()
 @clean_errors
 def fit(
@@ -269,6 +284,7 @@ def fit(
         )
         built_space, built = config.build()  # every input is checked before the store is touched
         config.start_point(built_space, built.robot)
+        _warn_start_emg(start, config.emg_wave_speed)
         name = name or (
             f"{Path(robot).stem}{'' if not no_tail else '-notail'}_{Path(space).stem}_"
             f"{'+'.join(f'{f:g}' for f in config.frequencies) or f'{frequency:g}'}Hz_"
