@@ -899,12 +899,10 @@ def _initial_state(
     else:
         # Solved once per distinct initial state: a fit's sets all start from rest, and 200
         # solves in Python took 4 % of a 10 s swim of 200 sets.
-        states, first, which = np.unique(
+        _, first, which = np.unique(
             np.concatenate([q0, v0[:, 3:]], axis=1), axis=0, return_index=True, return_inverse=True
         )
-        head = np.array(
-            [_still_water_head_velocity(link_table, q0[p], v0[p, 3:]) for p in first]
-        ).reshape(states.shape[0], 3)
+        head = np.array([_still_water_head_velocity(link_table, q0[p], v0[p, 3:]) for p in first])
         v0[:, :3] = head[which.reshape(-1)]
     return q0, v0
 
