@@ -1,4 +1,7 @@
-"""The libm-free elementary functions against numpy's (libm's) values."""
+"""The libm-free elementary functions against numpy's (libm's) values, and the fused
+multiply-add against exact rational arithmetic."""
+
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -6,6 +9,7 @@ from numba import njit
 
 from salamuscle.base.vecmath import (
     exp_nonpositive,
+    fma,
     log_positive,
     power_unit,
     sin_cos,
@@ -97,3 +101,29 @@ def test_log_and_power_match_libm_over_the_unit_interval():
                      np.nextafter(split, 1.0), 2.2250738585072014e-308])  # fmt: skip
     assert np.allclose(_log_power(ends, 0.6)[0], np.log(ends), rtol=5e-16, atol=0.0)
     assert np.isnan(_log_power(np.array([np.nan]), 0.6)[0, 0])
+
+
+@njit(cache=True)
+def _fma(a, b, c):
+    out = np.empty(a.size)
+    for i in range(a.size):
+        out[i] = fma(a[i], b[i], c[i])
+    return out
+
+
+def test_fma_rounds_the_exact_product_and_sum_once():
+    rng = np.random.default_rng(7)
+    a, b = rng.normal(size=2000), rng.normal(size=2000)
+    # c near -a b: where an unfused product's rounding error would dominate the sum.
+    c = -(a * b) * (1.0 + rng.normal(scale=1e-12, size=2000))
+    got = _fma(a, b, c)
+    exact = [
+        float(Fraction(x) * Fraction(y) + Fraction(z)) for x, y, z in zip(a, b, c, strict=True)
+    ]
+    assert np.array_equal(got, np.array(exact))
+    # 1 + 2^-30 times 1 - 2^-30 is 1 - 2^-60, which a double rounds to 1: only a fused
+    # operation keeps the -2^-60.
+    one_up, one_down = 1.0 + 2.0**-30, 1.0 - 2.0**-30
+    assert one_up * one_down - 1.0 == 0.0
+    fused = _fma(np.array([one_up]), np.array([one_down]), np.array([-1.0]))[0]
+    assert fused == -(2.0**-60)

@@ -11,8 +11,10 @@ of compares and scalings. The polynomials are evaluated by Estrin's scheme (pair
 terms, then the powers y^2, y^4, y^8), not Horner's: a lane's chain of dependent
 operations is a third as long, and the engine's loops wait on that chain's latency, not
 on the multipliers (exp and sin/cos take 0.55-0.62 us per 256 lanes instead of 0.9-1.0
-on one AVX2 core; `benchmarks/vecmath.py`). The sums round in another order than the series
-written out, within the same bounds.
+on one AVX2 core; `benchmarks/vecmath.py`). Each of exp's, sin/cos's and ln's steps
+c0 + c1 y is one fused multiply-add (`fma`): half the operations and a shorter chain
+(0.45-0.51 us per 256 lanes, about 20 % less). The sums round in another order than the
+series written out, within the same bounds.
 """
 
 import math
@@ -23,11 +25,12 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 # Of fast-math only what acts on the scalar code before it is vectorised: x / c becomes
-# x * (1/c), and the sign of zero may be ignored. Not fused multiply-adds or reassociation:
-# with those a loop's vector body and its scalar fallback (chosen at run time by an
-# overlap check), or a freshly compiled and a cached copy, may round differently, and a
-# particle's result would depend on the process that ran it (a Dask worker gave bits
-# different from the local run). Without the reciprocals, the polynomials' divisions by
+# x * (1/c), and the sign of zero may be ignored. Not contraction into fused multiply-adds
+# or reassociation: with those a loop's vector body and its scalar fallback (chosen at run
+# time by an overlap check), or a freshly compiled and a cached copy, may round
+# differently, and a particle's result would depend on the process that ran it (a Dask
+# worker gave bits different from the local run). A fused multiply-add written out (`fma`)
+# rounds alike everywhere. Without the reciprocals, the polynomials' divisions by
 # constants would halve the engine's speed.
 FASTMATH = {"arcp", "nsz"}
 # Divisions without zero checks: a check's exception path keeps a loop scalar.
@@ -71,6 +74,34 @@ def _bits_of_float(typingctx, x):
     return types.int64(types.float64), codegen
 
 
+@intrinsic
+def fma(typingctx, a, b, c):
+    """a * b + c rounded once (IEEE 754 fusedMultiplyAdd, LLVM's ``llvm.fma``).
+
+    Fused on purpose, not by contraction: the same bits in a loop's vector body and its
+    scalar remainder, in every process and compile (one instruction on x86 since 2013; a
+    libm call on CPUs without FMA, exact but slow)."""
+
+    def codegen(context, builder, signature, args):
+        return builder.fma(*args)
+
+    return types.float64(types.float64, types.float64, types.float64), codegen
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _series_z1_to_z10(k, z, z2, z4, z8):
+    """k[1] + k[2] z + ... + k[10] z^9 by Estrin's scheme (z2, z4, z8: z's powers)."""
+    return fma(
+        fma(k[10], z, k[9]),
+        z8,
+        fma(
+            fma(fma(k[8], z, k[7]), z2, fma(k[6], z, k[5])),
+            z4,
+            fma(fma(k[4], z, k[3]), z2, fma(k[2], z, k[1])),
+        ),
+    )
+
+
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def exp_nonpositive(x):
     """exp(x) for x <= 0, to (1 + |x|) 1e-16 relative; 0 below -64 (exp(x) < 2e-28 there).
@@ -88,12 +119,16 @@ def exp_nonpositive(x):
     y4 = y2 * y2
     # The terms from y^2 on by Estrin's scheme; the last two steps as Horner's, whose
     # final sum rounds once (0.5 ulp, as the series written out).
-    rest = (
-        ((_E[2] + _E[3] * y) + (_E[4] + _E[5] * y) * y2)
-        + ((_E[6] + _E[7] * y) + (_E[8] + _E[9] * y) * y2) * y4
-        + ((_E[10] + _E[11] * y) + (_E[12] + _E[13] * y) * y2) * (y4 * y4)
+    rest = fma(
+        fma(fma(_E[13], y, _E[12]), y2, fma(_E[11], y, _E[10])),
+        y4 * y4,
+        fma(
+            fma(fma(_E[9], y, _E[8]), y2, fma(_E[7], y, _E[6])),
+            y4,
+            fma(fma(_E[5], y, _E[4]), y2, fma(_E[3], y, _E[2])),
+        ),
     )
-    p = 1.0 + y * (1.0 + y * rest)
+    p = fma(y, fma(y, rest, 1.0), 1.0)
     # m = -whole, 0 .. 93, read from the low bits of SHIFTER - whole: AVX2 has no vector
     # conversion of doubles to int64, and math.trunc's would be done lane by lane.
     m = _bits_of_float(SHIFTER - whole) - SHIFTER_BITS
@@ -113,21 +148,9 @@ def sin_cos(x):
     z2 = z * z
     z4 = z2 * z2
     z8 = z4 * z4
-    sin_half = y * (
-        1.0
-        + z
-        * (
-            ((_S[1] + _S[2] * z) + (_S[3] + _S[4] * z) * z2)
-            + ((_S[5] + _S[6] * z) + (_S[7] + _S[8] * z) * z2) * z4
-            + (_S[9] + _S[10] * z) * z8
-        )
-    )
-    cos_half = 1.0 + z * (
-        ((_C[1] + _C[2] * z) + (_C[3] + _C[4] * z) * z2)
-        + ((_C[5] + _C[6] * z) + (_C[7] + _C[8] * z) * z2) * z4
-        + (_C[9] + _C[10] * z) * z8
-    )
-    return 2.0 * sin_half * cos_half, 1.0 - 2.0 * sin_half * sin_half
+    sin_half = y * fma(z, _series_z1_to_z10(_S, z, z2, z4, z8), 1.0)
+    cos_half = fma(z, _series_z1_to_z10(_C, z, z2, z4, z8), 1.0)
+    return 2.0 * sin_half * cos_half, fma(-2.0 * sin_half, sin_half, 1.0)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
@@ -135,7 +158,8 @@ def sin_half_turn(x):
     """sin x for 0 <= x <= pi, to 5e-16 (the stimulation's half-sine bursts).
 
     cos(x - pi/2) by its Taylor series to u^22 (|u| <= pi/2: the remainder is below 2e-17):
-    one series, where `sin_cos` needs two and the double-angle formulas.
+    one series, where `sin_cos` needs two and the double-angle formulas. Not fused
+    (`fma`): so fused, sin 0 came out as 1.1e-16 to 1.9e-16, where a burst starts from 0.
     """
     u = x - 0.5 * math.pi
     z = u * u
@@ -177,12 +201,20 @@ def log_positive(x):
     s2 = s * s
     s4 = s2 * s2
     s8 = s4 * s4
-    series = 1.0 + s2 * (
-        ((1.0 / 3.0 + s2 / 5.0) + (1.0 / 7.0 + s2 / 9.0) * s4)
-        + ((1.0 / 11.0 + s2 / 13.0) + (1.0 / 15.0 + s2 / 17.0) * s4) * s8
-        + s8 * s8 / 19.0
+    series = fma(
+        s2,
+        fma(
+            s8 * s8,
+            1.0 / 19.0,
+            fma(
+                fma(fma(s2, 1.0 / 17.0, 1.0 / 15.0), s4, fma(s2, 1.0 / 13.0, 1.0 / 11.0)),
+                s8,
+                fma(fma(s2, 1.0 / 9.0, 1.0 / 7.0), s4, fma(s2, 1.0 / 5.0, 1.0 / 3.0)),
+            ),
+        ),
+        1.0,
     )
-    value = 2.0 * s * series - m * LN_2
+    value = fma(-m, LN_2, 2.0 * s * series)
     return value if x == x else x
 
 

@@ -331,6 +331,16 @@ def _evaluated_state(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
     """Slot ``ev`` into the evaluation rows (`TH_EVAL`, `THD_EVAL`, `VB_EVAL`); in the
     prescribed mode the actuated joints take their wave at ``t`` first (and
     `QDD_PRESCRIBED` its acceleration)."""
+    # BDF2's slot as a constant: copies between rows chosen at run time stay scalar.
+    if ev == MID:
+        _evaluated_rows(arena, nj, na, MID, prescribed_mode, two_pi_f, t)
+    else:
+        _evaluated_rows(arena, nj, na, ev, prescribed_mode, two_pi_f, t)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _evaluated_rows(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
+    """`_evaluated_state`'s work."""
     if prescribed_mode:
         for j in range(na):
             for b in range(LANES):
@@ -374,6 +384,17 @@ def _update(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_ne
     the new velocities. The head's velocity is turned into the world at the heading
     ``turn_fraction`` of the way through the step's rotation; prescribed joints take their
     wave at ``t_new``."""
+    # BDF2's slots as constants: a loop whose stores and loads lie in rows chosen at run
+    # time needs overlap checks, and stays scalar.
+    if hat == END and dst == NEW:
+        _update_rows(arena, lane, nj, END, NEW, turn_fraction, prescribed, two_pi_f, t_new)
+    else:
+        _update_rows(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_new)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _update_rows(arena, lane, nj, hat, dst, turn_fraction, prescribed, two_pi_f, t_new):
+    """`_update`'s work."""
     for b in range(LANES):
         beta = lane[lane_at(L_BETA) + b]
         for r_ in range(3):
@@ -477,65 +498,99 @@ def _hold_stimulation(arena, p_first, n_particles, stim_in):
                 arena[at(j + 1, STIM + s) + b] = stim_in[p, j, s]
 
 
-@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, tendons, types):
-    """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
-    stopped being finite are marked and restarted from rest."""
-    if integrator == INTEGRATOR_BDF2:
-        # A BDF2 step is smooth when it lands near its extrapolated state; after one that
-        # is not (a muscle crossing the kink of its force-velocity curve, a stop engaging),
-        # the history would carry the jump on: restart.
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _end_one_step(arena, lane, nj, na, bdf2, k, tendons, types):
+    """`_end_step` of BDF2 and Euler, whose result is slot NEW: one pass over the joints
+    moves each joint's state on and checks it, so that its rows are read once a step.
+
+    BDF2: a step is smooth when it lands near its extrapolated state; after one that is not
+    (a muscle crossing the kink of its force-velocity curve, a stop engaging), the history
+    would carry the jump on: restart. y_n goes into PREV."""
+    if bdf2:
         for b in range(LANES):
             smooth = lane[lane_at(L_SMOOTH) + b]
             lane[lane_at(L_WAS_SMOOTH) + b] = smooth if k > 0 else 0.0
             lane[lane_at(L_SMOOTH) + b] = 1.0
-        for i in range(1, nj + 1):
-            for b in range(LANES):
-                thd_new = arena[at(i, THETAD + NEW) + b]
-                gap = abs(thd_new - arena[at(i, THETAD + MID) + b])
-                rough = gap > BDF2_TOLERANCE * (1.0 + abs(thd_new))
-                restart = rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0
-                lane[lane_at(L_SMOOTH) + b] = 0.0 if restart else lane[lane_at(L_SMOOTH) + b]
-        _copy_state(arena, nj, START, PREV, tendons)
-    if integrator == INTEGRATOR_EXTRAPOLATED:
-        # Where the two solutions disagree by far more than a smooth step allows (a muscle
-        # crossing the kink of its force-velocity curve, a stop engaging), extrapolating
-        # would amplify the disagreement: keep the two half steps.
-        for b in range(LANES):
-            lane[lane_at(L_COMBINE) + b] = 1.0
-        for i in range(1, nj + 1):
-            for b in range(LANES):
-                thd_half = arena[at(i, THETAD + END) + b]
-                gap = abs(thd_half - arena[at(i, THETAD + NEW) + b])
-                apart = gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thd_half))
-                lane[lane_at(L_COMBINE) + b] = 0.0 if apart else lane[lane_at(L_COMBINE) + b]
-        for r_ in range(3):
-            _extrapolate_rows(
-                arena, lane, 0, 1, BASE + 3 * END + r_, BASE + 3 * NEW + r_, BASE + 3 * START + r_
-            )
-            _extrapolate_rows(
-                arena, lane, 0, 1, VB + 3 * END + r_, VB + 3 * NEW + r_, VB + 3 * START + r_
-            )
-        _extrapolate_rows(arena, lane, 1, nj + 1, THETA + END, THETA + NEW, THETA + START)
-        _extrapolate_rows(arena, lane, 1, nj + 1, THETAD + END, THETAD + NEW, THETAD + START)
-        _copy_rows(arena, 1, na + 1, ACT + 2 * END, ACT + 2 * START, 2)
-        if types:
-            _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
-    else:
-        _copy_state(arena, nj, NEW, START, tendons)
-        _copy_rows(arena, 1, na + 1, ACT + 2 * NEW, ACT + 2 * START, 2)
-        if types:
-            _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * NEW, ACT_FAST + 2 * START, 2)
+        _copy_rows(arena, 0, 1, BASE + 3 * START, BASE + 3 * PREV, 3)
+        _copy_rows(arena, 0, 1, VB + 3 * START, VB + 3 * PREV, 3)
+    _copy_rows(arena, 0, 1, BASE + 3 * NEW, BASE + 3 * START, 3)
+    _copy_rows(arena, 0, 1, VB + 3 * NEW, VB + 3 * START, 3)
     for b in range(LANES):
         x = arena[at(0, BASE + 3 * START) + b]
         y = arena[at(0, BASE + 3 * START + 1) + b]
         lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
     for i in range(1, nj + 1):
         for b in range(LANES):
-            th = arena[at(i, THETA + START) + b]
+            th_new = arena[at(i, THETA + NEW) + b]
+            thd_new = arena[at(i, THETAD + NEW) + b]
+            if bdf2:
+                gap = abs(thd_new - arena[at(i, THETAD + MID) + b])
+                rough = gap > BDF2_TOLERANCE * (1.0 + abs(thd_new))
+                restart = rough and lane[lane_at(L_WAS_SMOOTH) + b] != 0.0
+                lane[lane_at(L_SMOOTH) + b] = 0.0 if restart else lane[lane_at(L_SMOOTH) + b]
+                arena[at(i, THETA + PREV) + b] = arena[at(i, THETA + START) + b]
+                arena[at(i, THETAD + PREV) + b] = arena[at(i, THETAD + START) + b]
+            arena[at(i, THETA + START) + b] = th_new
+            arena[at(i, THETAD + START) + b] = thd_new
             # abs(NaN) < pi is False: no isfinite call needed.
-            inside = abs(th) < math.pi
+            inside = abs(th_new) < math.pi
             lane[lane_at(L_FINITE) + b] = lane[lane_at(L_FINITE) + b] if inside else 0.0
+    if tendons:
+        if bdf2:
+            _copy_rows(arena, 1, nj + 1, FIBRE + 2 * START, FIBRE + 2 * PREV, 2)
+            _copy_rows(arena, 1, nj + 1, FIBRE_V + 2 * START, FIBRE_V + 2 * PREV, 2)
+        _copy_rows(arena, 1, nj + 1, FIBRE + 2 * NEW, FIBRE + 2 * START, 2)
+        _copy_rows(arena, 1, nj + 1, FIBRE_V + 2 * NEW, FIBRE_V + 2 * START, 2)
+    _copy_rows(arena, 1, na + 1, ACT + 2 * NEW, ACT + 2 * START, 2)
+    if types:
+        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * NEW, ACT_FAST + 2 * START, 2)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _end_extrapolated(arena, lane, nj, na, types):
+    """`_end_step` of the extrapolated integrator: 2 y_{h/2} - y_h into slot START where
+    the two solutions agree, else the half steps' (slot END)."""
+    # Where the two solutions disagree by far more than a smooth step allows (a muscle
+    # crossing the kink of its force-velocity curve, a stop engaging), extrapolating
+    # would amplify the disagreement: keep the two half steps.
+    for b in range(LANES):
+        lane[lane_at(L_COMBINE) + b] = 1.0
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            thd_half = arena[at(i, THETAD + END) + b]
+            gap = abs(thd_half - arena[at(i, THETAD + NEW) + b])
+            apart = gap > EXTRAPOLATION_TOLERANCE * (1.0 + abs(thd_half))
+            lane[lane_at(L_COMBINE) + b] = 0.0 if apart else lane[lane_at(L_COMBINE) + b]
+    for r_ in range(3):
+        _extrapolate_rows(
+            arena, lane, 0, 1, BASE + 3 * END + r_, BASE + 3 * NEW + r_, BASE + 3 * START + r_
+        )
+        _extrapolate_rows(
+            arena, lane, 0, 1, VB + 3 * END + r_, VB + 3 * NEW + r_, VB + 3 * START + r_
+        )
+    _extrapolate_rows(arena, lane, 1, nj + 1, THETA + END, THETA + NEW, THETA + START)
+    _extrapolate_rows(arena, lane, 1, nj + 1, THETAD + END, THETAD + NEW, THETAD + START)
+    _copy_rows(arena, 1, na + 1, ACT + 2 * END, ACT + 2 * START, 2)
+    if types:
+        _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
+    for b in range(LANES):
+        x = arena[at(0, BASE + 3 * START) + b]
+        y = arena[at(0, BASE + 3 * START + 1) + b]
+        lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
+    for i in range(1, nj + 1):
+        for b in range(LANES):
+            inside = abs(arena[at(i, THETA + START) + b]) < math.pi
+            lane[lane_at(L_FINITE) + b] = lane[lane_at(L_FINITE) + b] if inside else 0.0
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
+def _end_step(arena, lane, nj, na, integrator, k, ok, failed_at, rec, tendons, types):
+    """The step's result into slot START (and y_n into PREV for BDF2); lanes whose state
+    stopped being finite are marked and restarted from rest."""
+    if integrator == INTEGRATOR_EXTRAPOLATED:
+        _end_extrapolated(arena, lane, nj, na, types)
+    else:
+        _end_one_step(arena, lane, nj, na, integrator == INTEGRATOR_BDF2, k, tendons, types)
     for b in range(BLOCK):
         if ok[b] and lane[lane_at(L_FINITE) + b] == 0.0:
             ok[b] = False
