@@ -23,9 +23,9 @@ def test_the_30_segment_set_swims_under_the_goal_and_the_fit_scores_the_same(tmp
     """`swim` takes the set's EMG wave (0.7 BL per cycle) from the set, passes its own
     step check and scores at most 0.15; the fit's objective scores the same set with the
     same error, to 1e-9. A fit started at the set swims a first swarm a 1e-12 step away
-    from it, whose error is the set's to 1e-4: this set's error moves by 1e-5 relative
-    when its parameters move in their last bit (most likely the kink where a muscle past
-    v_max drops its force), so no search reproduces it to more digits than that."""
+    from it, whose error is the set's to 3e-4: fifteen random 1e-12 steps moved this set's
+    error by up to 1.4e-4 relative (most likely the kink where a muscle past v_max drops
+    its force; docs/fitting.md), so no search reproduces it to more digits than that."""
     assert fitted_emg_wave_speed(NAME) == pytest.approx(0.7)
     swum = cli(
         "swim", "--robot", "realistic-30", "--params", NAME, "--no-animation",
@@ -48,7 +48,7 @@ def test_the_30_segment_set_swims_under_the_goal_and_the_fit_scores_the_same(tmp
     )  # fmt: skip
     assert done.returncode == 0, done.stdout + done.stderr
     fitted = RunStore(store).run("warm").best_evaluation["error"]
-    assert fitted == pytest.approx(metrics["error"], rel=1e-4)
+    assert fitted == pytest.approx(metrics["error"], rel=3e-4)
 
 
 def test_the_head_joints_follow_their_muscles_balance_not_their_strength():
