@@ -499,6 +499,15 @@ def _hold_stimulation(arena, p_first, n_particles, stim_in):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
+def _head_finite(arena, lane):
+    """`L_FINITE`: 1.0 where the head's position in slot START is finite, else 0.0."""
+    for b in range(LANES):
+        x = arena[at(0, BASE + 3 * START) + b]
+        y = arena[at(0, BASE + 3 * START + 1) + b]
+        lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL, inline="always")
 def _end_one_step(arena, lane, nj, na, bdf2, k, tendons, types):
     """`_end_step` of BDF2 and Euler, whose result is slot NEW: one pass over the joints
     moves each joint's state on and checks it, so that its rows are read once a step.
@@ -515,10 +524,7 @@ def _end_one_step(arena, lane, nj, na, bdf2, k, tendons, types):
         _copy_rows(arena, 0, 1, VB + 3 * START, VB + 3 * PREV, 3)
     _copy_rows(arena, 0, 1, BASE + 3 * NEW, BASE + 3 * START, 3)
     _copy_rows(arena, 0, 1, VB + 3 * NEW, VB + 3 * START, 3)
-    for b in range(LANES):
-        x = arena[at(0, BASE + 3 * START) + b]
-        y = arena[at(0, BASE + 3 * START + 1) + b]
-        lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
+    _head_finite(arena, lane)
     for i in range(1, nj + 1):
         for b in range(LANES):
             th_new = arena[at(i, THETA + NEW) + b]
@@ -573,10 +579,7 @@ def _end_extrapolated(arena, lane, nj, na, types):
     _copy_rows(arena, 1, na + 1, ACT + 2 * END, ACT + 2 * START, 2)
     if types:
         _copy_rows(arena, 1, na + 1, ACT_FAST + 2 * END, ACT_FAST + 2 * START, 2)
-    for b in range(LANES):
-        x = arena[at(0, BASE + 3 * START) + b]
-        y = arena[at(0, BASE + 3 * START + 1) + b]
-        lane[lane_at(L_FINITE) + b] = 1.0 if math.isfinite(x) and math.isfinite(y) else 0.0
+    _head_finite(arena, lane)
     for i in range(1, nj + 1):
         for b in range(LANES):
             inside = abs(arena[at(i, THETA + START) + b]) < math.pi
