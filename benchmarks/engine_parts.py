@@ -31,13 +31,15 @@ from salamuscle.engine.lanes import (
     BLOCK,
     L_BETA,
     L_LANE_BETA,
-    LANE_ROWS,
     LANES,
     ROWS,
     START,
     THETA,
+    aligned_zeros,
     lane_at,
     new_arena,
+    new_lanes,
+    new_work,
 )
 from salamuscle.model import morphology
 from salamuscle.model.energy import UMBERGER_2010
@@ -88,16 +90,28 @@ def engine_arguments(robot, n_sets: int) -> tuple:
 @njit(cache=True)
 def _block(links, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0, w):
     arena = new_arena(links.shape[0])
-    lane = np.zeros(LANE_ROWS * BLOCK)
+    work = new_work(links.shape[0])
+    lane = new_lanes()
     n = muscles.shape[0]
     batch._load_block(
         arena, lane, 0, n, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0, w
     )
-    return arena, lane
+    return arena, work, lane
 
 
 @njit(cache=True)
-def _run(arena, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outputs, k, part, n):
+def aligned_copy(x):
+    """A copy of ``x`` aligned as the engine aligns a block's arrays (`lanes.ALIGNMENT`):
+    numpy's copies are not, and a misaligned block runs about a tenth slower."""
+    out = aligned_zeros(x.size, x.dtype)
+    out[:] = x
+    return out
+
+
+@njit(cache=True)
+def _run(
+    arena, work, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outputs, k, part, n
+):
     """``n`` times part ``part`` (an index of `ALL`, or `STEP` for the whole step) from
     step ``k``; returns the step reached."""
     nj = joints.shape[0]
@@ -129,9 +143,9 @@ def _run(arena, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outpu
                 0, joints, gains, na, arena, lane, w, v_rel, 0.0, t, False, False, False, False
             )
         if whole or part == 6:
-            batch._linearise(arena, lane, joints, nj, hat)
+            batch._linearise(arena, work, lane, joints, nj, hat)
         if whole or part == 7:
-            dynamics.accelerations(links, prescribed, arena)
+            dynamics.accelerations(links, prescribed, arena, work)
         if whole or part == 8:
             batch._update(arena, lane, nj, hat, dst, 1.0, prescribed, 0.0, t)
         if whole or part == 9:
@@ -152,7 +166,7 @@ def _run(arena, lane, links, joints, gains, stimulation, dt, w, v_rel, na, outpu
 
 
 def swum_block(robot, n_rec: int = 1001) -> tuple:
-    """(arena, lane, fixed, k): one block of ``robot`` at its defaults swum for 3 s (step k),
+    """(arena, work, lane, fixed, k): one block of ``robot`` at its defaults swum for 3 s (step k),
     with `_run`'s fixed arguments; its records hold ``n_rec`` records (a 10 s swim's)."""
     caught = engine_arguments(robot, BLOCK)
     links, joints, muscles, time_lag, wave_in, torque_in = caught[:6]
@@ -178,28 +192,28 @@ def swum_block(robot, n_rec: int = 1001) -> tuple:
     kinematics += [zeros(BLOCK, n_rec, links.shape[0] + 1, 2)]
     muscles_none = [zeros(BLOCK, 0, na, 2) for _ in range(5)]
     outputs = (*kinematics, *muscles_none, zeros(BLOCK, n_rec, nj), zeros(BLOCK, 0, na, 2))
-    arena, lane = _block(links, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0, w)
+    arena, work, lane = _block(links, joints, muscles, time_lag, wave_in, torque_in, q0, v0, a0, w)
     fixed = (links, joints, gains, stimulation, dt, w, v_rel, na, outputs)
-    k = _run(arena, lane, *fixed, 0, STEP, round(3.0 / dt))
+    k = _run(arena, work, lane, *fixed, 0, STEP, round(3.0 / dt))
     angles = arena.reshape(-1, ROWS, BLOCK)[1 : nj + 1, THETA + START]
     if not (np.isfinite(angles).all() and np.abs(angles).max() < np.pi / 2):
         raise SystemExit("the block's joints are not swimming after 3 s: no figures")
-    return arena, lane, fixed, k
+    return arena, work, lane, fixed, k
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeats", type=int, default=2000)
     args = parser.parse_args()
-    arena, lane, fixed, k = swum_block(morphology.preset("salamander"))
+    arena, work, lane, fixed, k = swum_block(morphology.preset("salamander"))
     cost = {}
     for part, name in [(STEP, "step"), *enumerate(ALL)]:
-        _run(arena.copy(), lane.copy(), *fixed, k, part, 10)
+        _run(aligned_copy(arena), aligned_copy(work), aligned_copy(lane), *fixed, k, part, 10)
         best = np.inf
         for _ in range(5):
-            work, work_lane = arena.copy(), lane.copy()
+            copies = aligned_copy(arena), aligned_copy(work), aligned_copy(lane)
             start = time.perf_counter()
-            _run(work, work_lane, *fixed, k, part, args.repeats)
+            _run(*copies, *fixed, k, part, args.repeats)
             best = min(best, time.perf_counter() - start)
         cost[name] = best / args.repeats * 1e6
         print(f"{name:16s} {cost[name]:6.2f} us")

@@ -9,7 +9,6 @@ import pytest
 from salamuscle.engine import batch
 from salamuscle.engine.forces import JOINT_ARMATURE, JOINT_COLUMNS
 from salamuscle.engine.lanes import (
-    ARMATURE,
     BLOCK,
     DAMP,
     END,
@@ -18,14 +17,17 @@ from salamuscle.engine.lanes import (
     ROWS,
     START,
     STIFF,
-    TAU,
     TAU_PHYS,
     TAU_SHIFT,
     TH_EVAL,
     THD_EVAL,
     THETA,
     THETAD,
+    W_ARMATURE,
+    W_TAU,
+    WORK_ROWS,
     new_arena,
+    new_work,
 )
 
 
@@ -46,14 +48,16 @@ def test_the_linearised_torque_and_armature_follow_the_step_s_formula(hat):
     lane[L_BETA * BLOCK : (L_BETA + 1) * BLOCK] = beta
     table = np.zeros((nj, JOINT_COLUMNS))
     table[:, JOINT_ARMATURE] = rng.uniform(0.0, 5e-3, nj)
-    batch._linearise(arena.reshape(-1), lane, table, nj, hat)
+    work = new_work(nj + 1)
+    batch._linearise(arena.reshape(-1), work, lane, table, nj, hat)
+    solved = work.reshape(nj + 1, WORK_ROWS, BLOCK)[1:]
 
     k, d = joints[:, STIFF], joints[:, DAMP]
     th_hat, thd_hat = joints[:, THETA + hat], joints[:, THETAD + hat]
     # tau(y_new) = tau(y_eval) - k (theta_new - theta_eval) - d (thetad_new - thetad_eval)
     # with theta_new - theta_eval = (theta_hat + beta thetad_hat - theta_eval)
     #                               + beta (thetad_new - thetad_hat):
-    # the known part is TAU, the thetad_new part (beta d + beta^2 k) joins the inertia.
+    # the known part is the torque, the thetad_new part (beta d + beta^2 k) joins the inertia.
     torque = (
         joints[:, TAU_PHYS]
         + joints[:, TAU_SHIFT]
@@ -61,5 +65,6 @@ def test_the_linearised_torque_and_armature_follow_the_step_s_formula(hat):
         - d * (thd_hat - joints[:, THD_EVAL])
     )
     armature = table[:, JOINT_ARMATURE, None] + beta * d + beta**2 * k
-    assert np.allclose(joints[:, TAU], torque, rtol=1e-13, atol=1e-15)
-    assert np.allclose(joints[:, ARMATURE], armature, rtol=1e-13, atol=1e-18)
+    # Both go to the solve in its precision: float32 keeps 24 bits, a relative 6e-8.
+    assert np.allclose(solved[:, W_TAU], torque, rtol=1.2e-7, atol=1e-15)
+    assert np.allclose(solved[:, W_ARMATURE], armature, rtol=1.2e-7, atol=1e-18)

@@ -48,7 +48,6 @@ from salamuscle.engine.lanes import (
     ACT_FAST_USED,
     ACT_USED,
     ARM_R,
-    ARMATURE,
     BASE,
     BASE_ACC,
     BLOCK,
@@ -80,7 +79,6 @@ from salamuscle.engine.lanes import (
     L_ZIG_LONGEST,
     L_ZIG_RUN,
     L_ZIGGED,
-    LANE_ROWS,
     LANES,
     LENGTH,
     LENGTH_PREV,
@@ -93,12 +91,13 @@ from salamuscle.engine.lanes import (
     POINT_Y,
     PREV,
     QDD_PRESCRIBED,
+    ROT_COS,
+    ROT_SIN,
     START,
     STIFF,
     STIM,
     STOP_TIME,
     T_SWITCH,
-    TAU,
     TAU_APPLIED,
     TAU_CMD,
     TAU_NEXT,
@@ -118,8 +117,8 @@ from salamuscle.engine.lanes import (
     VB,
     VB_EVAL,
     VELOCITY,
-    W_COS,
-    W_SIN,
+    W_ARMATURE,
+    W_TAU,
     WAVE_AMP,
     WAVE_PHASE,
     ZIG_D,
@@ -127,6 +126,9 @@ from salamuscle.engine.lanes import (
     at,
     lane_at,
     new_arena,
+    new_lanes,
+    new_work,
+    work_at,
 )
 from salamuscle.engine.oscillators import (
     EDGE_ROWS,
@@ -356,10 +358,10 @@ def _evaluated_rows(arena, nj, na, ev, prescribed_mode, two_pi_f, t):
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
-def _linearise(arena, lane, joints, nj, hat):
-    """The joint torque at the new state (`TAU`), linearised about the evaluated one, and
-    the armature: the motor's reflected inertia plus beta d + beta^2 k of the implicit
-    terms."""
+def _linearise(arena, work, lane, joints, nj, hat):
+    """The joint torque at the new state, linearised about the evaluated one, and the
+    armature: the motor's reflected inertia plus beta d + beta^2 k of the implicit terms;
+    both into the solve's work (`W_TAU`, `W_ARMATURE`), rounded to its precision."""
     for i in range(1, nj + 1):
         armature = joints[i - 1, JOINT_ARMATURE]
         for b in range(LANES):
@@ -369,13 +371,13 @@ def _linearise(arena, lane, joints, nj, hat):
             stiff = arena[at(i, STIFF) + b]
             damp = arena[at(i, DAMP) + b]
             predicted = th_hat + beta * thd_hat - arena[at(i, TH_EVAL) + b]
-            arena[at(i, TAU) + b] = (
+            work[work_at(i, W_TAU) + b] = (
                 arena[at(i, TAU_PHYS) + b]
                 + arena[at(i, TAU_SHIFT) + b]
                 - stiff * predicted
                 - damp * (thd_hat - arena[at(i, THD_EVAL) + b])
             )
-            arena[at(i, ARMATURE) + b] = armature + beta * damp + beta * beta * stiff
+            work[work_at(i, W_ARMATURE) + b] = armature + beta * damp + beta * beta * stiff
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model=ERROR_MODEL)
@@ -657,7 +659,7 @@ def _points(links, arena, lane):
     """World positions (`POINT_X`, `POINT_Y` of records 0 .. n_links) of the snout tip,
     every joint and the tail tip in slot START, and the head's velocity in the world frame
     (`L_BASE_VX`, `L_BASE_VY`): the links' headings come from composing the joint rotations
-    (`W_COS`, `W_SIN`), which must be those of slot START."""
+    (`ROT_COS`, `ROT_SIN`), which must be those of slot START."""
     for b in range(LANES):
         s, c = sin_cos_any(arena[at(0, BASE + 3 * START + 2) + b])
         lane[lane_at(L_HEAD_COS) + b] = c
@@ -675,8 +677,8 @@ def _points(links, arena, lane):
             c = lane[lane_at(L_HEAD_COS) + b]
             s = lane[lane_at(L_HEAD_SIN) + b]
             if i > 0:  # heading_i = heading_{i-1} - theta_{i-1}
-                ct = arena[at(i, W_COS) + b]
-                st = -arena[at(i, W_SIN) + b]
+                ct = arena[at(i, ROT_COS) + b]
+                st = -arena[at(i, ROT_SIN) + b]
                 c, s = c * ct + s * st, s * ct - c * st
                 lane[lane_at(L_HEAD_COS) + b] = c
                 lane[lane_at(L_HEAD_SIN) + b] = s
@@ -992,7 +994,8 @@ def rollout(
     for blk in prange(n_blocks):
         p_first = blk * BLOCK
         arena = new_arena(n_links)
-        lane = np.zeros(LANE_ROWS * BLOCK)
+        work = new_work(n_links)
+        lane = new_lanes()
         _load_block(
             arena,
             lane,
@@ -1127,8 +1130,8 @@ def rollout(
                     tendons,
                     types,
                 )
-                _linearise(arena, lane, joints, nj, hat)
-                accelerations(links, prescribed, arena)
+                _linearise(arena, work, lane, joints, nj, hat)
+                accelerations(links, prescribed, arena, work)
                 if prescribed_mode:
                     _copy_rows(arena, 1, na + 1, TAU_OUT, TAU_PHYS, 1)
                 if stages[stage, S_RECORD] != 0.0:

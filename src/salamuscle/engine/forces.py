@@ -38,6 +38,8 @@ from salamuscle.engine.lanes import (
     MTU_A,
     MTU_B,
     MTU_L_EV,
+    ROT_COS,
+    ROT_SIN,
     START,
     STIFF,
     STIM,
@@ -55,8 +57,6 @@ from salamuscle.engine.lanes import (
     TISSUE_C,
     TISSUE_K,
     VELOCITY,
-    W_COS,
-    W_SIN,
     WAVE_AMP,
     WAVE_PHASE,
     at,
@@ -223,7 +223,7 @@ def joint_torques(
             d = joints[j, JOINT_REST_LENGTH]
             for b in range(LANES):
                 r = arena[at(r_, ARM_R) + b]
-                tan_half = -arena[at(r_, W_SIN) + b] / (1.0 + arena[at(r_, W_COS) + b])
+                tan_half = -arena[at(r_, ROT_SIN) + b] / (1.0 + arena[at(r_, ROT_COS) + b])
                 l_left, l_right = muscle_lengths_kernel(tan_half, d, r)
                 rate = length_rate_kernel(tan_half, r)
                 v_analytic = rate * arena[at(r_, THD_EVAL) + b]
@@ -322,7 +322,7 @@ def muscle_tendon_torques(joints, n_muscle_joints, arena, lane, w, v_rel, consis
         d = joints[j, JOINT_REST_LENGTH]
         for b in range(LANES):
             r = arena[at(r_, ARM_R) + b]
-            tan_half = -arena[at(r_, W_SIN) + b] / (1.0 + arena[at(r_, W_COS) + b])
+            tan_half = -arena[at(r_, ROT_SIN) + b] / (1.0 + arena[at(r_, ROT_COS) + b])
             l_left, l_right = muscle_lengths_kernel(tan_half, d, r)
             rate = length_rate_kernel(tan_half, r)
             v_mtu = rate * arena[at(r_, THD_EVAL) + b]
