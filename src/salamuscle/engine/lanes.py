@@ -152,7 +152,7 @@ ALIGNMENT = np.uint64(64)
 @njit(cache=True)
 def aligned_zeros(size, dtype):
     """``size`` zeros of ``dtype`` whose first lies at a multiple of `ALIGNMENT` bytes."""
-    buffer = np.zeros(size + 64, dtype=dtype)
+    buffer = np.zeros(size + int(ALIGNMENT), dtype=dtype)  # a line to spare for any type
     item = np.uint64(buffer.itemsize)
     skip = int((ALIGNMENT - np.uint64(buffer.ctypes.data) % ALIGNMENT) % ALIGNMENT // item)
     return buffer[skip : skip + size]
