@@ -69,7 +69,8 @@ def main() -> None:
     best = dict.fromkeys(solves, math.inf)
     for _ in range(args.repeats):
         for name, (solve, inputs) in solves.items():  # alternately: a slow phase hits both
-            out, scratch = arena.copy(), inputs.copy()
+            # Aligned as the engine aligns a block's arrays: numpy's copies are not.
+            out, scratch = engine_parts.aligned_copy(arena), engine_parts.aligned_copy(inputs)
             start = time.perf_counter()
             _solves(solve, links, prescribed, out, scratch, args.loops)
             best[name] = min(best[name], (time.perf_counter() - start) / args.loops * 1e6)
